@@ -26,8 +26,26 @@ sensing:
   fidelity: sensor           # neighbour records straight from truth (hil_sim/sensing)
 boat_config:
   output_mode: steer_throttle
+  # The bay's calibration (python -m tests.formation.calibrate_bay; checked by
+  # tests/formation/test_bay_calibration.py): without GPS the formation mission's
+  # speed is open loop, so the feed-forward map IS the speed. Steady straight runs
+  # at fixed throttles, ahead and astern, in calm water give the map; reverse points
+  # and throttle_min -1 let the mission brake and back. A coast-down gives the surge
+  # drag per unit mass of the mission's surge model (docs/formation.md).
+  control:
+    speed:
+      throttle_min: -1.0
+      feedforward: [[-2.144, -1.0], [-1.662, -0.8], [-1.183, -0.6], [-0.711, -0.4], [-0.482, -0.3],
+                    [-0.266, -0.2], [-0.168, -0.15], [-0.084, -0.1], [-0.023, -0.05], [0.0, 0.0],
+                    [0.03, 0.05], [0.107, 0.1], [0.21, 0.15], [0.328, 0.2], [0.582, 0.3],
+                    [0.848, 0.4], [1.393, 0.6], [1.945, 0.8], [2.5, 1.0]]
   mission:
     type: formation
+    formation:
+      control:
+        surge_drag_linear_per_s: 0.1818     # c1 = X_u / (m - X_udot) = 4 / 22
+        surge_drag_quadratic_per_m: 0.2909  # c2 = X_uu / (m - X_udot) = 6.4 / 22
+        thrust_lag_s: 0.235                 # a start from rest (thrust ~ n^2, n with 0.15 s)
 end:
   when: converged
   hold_s: 20.0               # e_f below the tolerance for 20 s ends the run

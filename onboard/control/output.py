@@ -19,7 +19,7 @@ from onboard.control.heading import HeadingController
 from onboard.control.own_state import AttitudeState, OwnState
 from onboard.control.pid import clamp
 from onboard.control.speed import SpeedController
-from onboard.control.thrust import steer_and_throttle
+from onboard.control.thrust import steer_and_throttle, steering_for_yaw
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +68,28 @@ def rc_command(steering: float, throttle: float, rc: RcOutputConfig) -> RcOverri
                              throttle_pwm_us=to_pwm_us(throttle, rc))
 
 
+def skid_steer_open_loop(yaw_demand: float, straight_throttle: float, exponent: float,
+                         reverse_ratio: float) -> tuple[float, float]:
+    """(steering, throttle) for a skid-steered boat from the heading loop's output, read
+    as a yaw-moment demand (onboard/control/thrust.py steering_for_yaw), and the map's
+    straight-running throttle, whose net thrust is kept (steer_and_throttle). The two
+    depend on each other (the differential thrust of a steering depends on the
+    throttle beside it), so the pair is refined until the steering moves by less than
+    1e-6 (a PWM step is 2.5e-3); a few passes do it."""
+    throttle = straight_throttle
+    steering = 0.0
+    for _ in range(_PAIR_PASSES):
+        previous = steering
+        steering = steering_for_yaw(yaw_demand, throttle, exponent, reverse_ratio)
+        steering, throttle = steer_and_throttle(straight_throttle, steering, exponent, reverse_ratio)
+        if abs(steering - previous) < 1e-6:
+            break
+    return steering, throttle
+
+
+_PAIR_PASSES = 12
+
+
 class SteerThrottleOutput:
     mode = "steer_throttle"
 
@@ -93,8 +115,8 @@ class SteerThrottleOutput:
         throttle = self.speed.open_loop(speed_cmd_mps)
         t = self.thrusters
         if t.skid_steer:
-            steering, throttle = steer_and_throttle(throttle, steering, t.thrust_exponent,
-                                                    t.reverse_thrust_ratio)
+            steering, throttle = skid_steer_open_loop(steering, throttle, t.thrust_exponent,
+                                                      t.reverse_thrust_ratio)
         return rc_command(steering, throttle, self.rc)
 
     def neutral(self) -> RcOverrideCommand:

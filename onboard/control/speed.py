@@ -7,6 +7,8 @@ the gains small and the loop calm on a small boat.
 """
 from __future__ import annotations
 
+import math
+
 from onboard.config import SpeedControlConfig
 from onboard.control.pid import ClampedIntegrator, clamp
 
@@ -52,3 +54,101 @@ class SpeedController:
         self._last_output = clamp(interpolate_feedforward(cfg.feedforward, speed_cmd_mps),
                                   cfg.throttle_min, cfg.throttle_max)
         return self._last_output
+
+
+class SurgeModel:
+    """Speed through the water from the boat's own thrust demands, for a boat that
+    cannot measure its speed (the formation mission: no GPS).
+
+    Why. Open loop, the feed-forward map turns a speed command into the throttle
+    that HOLDS that speed in calm water; getting there is left to the hull's drag.
+    On a small boat that is slow both ways: the bay (hil_sim/boats/bay.yaml)
+    accelerates to a new low speed with a time constant m / (dDrag/du) of about
+    5 s at 0.1 m/s, and, with the throttle cut, drag slows it by less than
+    0.25 m/s^2 below ~0.6 m/s: from 0.5 m/s it coasts 2 m. A formation at 3 m
+    spacing needs better. So the boat runs a model of its own surge,
+
+        du/dt = f(w) - f(u),   f(v) = c1 v + c2 v |v|   (drag per unit mass),
+
+    where w is the speed whose steady throttle (the map) is being sent: in calm
+    water the map's throttle for w gives exactly the thrust that balances the
+    drag at w, so f(w) is the thrust per unit mass. (Fossen 2021, Handbook of
+    Marine Craft Hydrodynamics and Motion Control, 2nd ed., eq. 6.60 with linear
+    plus quadratic surge damping; a coast-down gives c1 and c2, steady runs give
+    the map.) To follow a speed target it asks for the acceleration
+    (target - u) / tau, i.e. the w with f(w) = f(u) + (target - u) / tau, within
+    |w| <= demand_limit_mps: a slower target brakes with reverse thrust (w < 0,
+    so the map needs reverse points and the throttle limits must allow them).
+    Steady state is unchanged: u = target, w = target, the map's throttle. The
+    thrust itself follows f(w) with the thrusters' spin-up lag (first order,
+    thrust_lag_s; the calibration fits it to a start from rest), which on the bay
+    is what the estimate would otherwise lead the hull by in a hard start (up to
+    0.17 m/s).
+
+    The estimate is only as good as the model: wind, waves and current change
+    the real speed over ground. The outer loop (the formation law, on measured
+    relative positions) absorbs that, as it absorbed the map's error before; what
+    the model adds is the hull's dynamics: quick starts and active braking.
+    """
+
+    _SUBSTEP_S = 0.02
+
+    def __init__(self, drag_linear_per_s: float, drag_quadratic_per_m: float,
+                 time_constant_s: float, demand_limit_mps: float, thrust_lag_s: float = 0.0):
+        if not (drag_linear_per_s >= 0 and drag_quadratic_per_m >= 0
+                and drag_linear_per_s + drag_quadratic_per_m > 0):
+            raise ValueError("surge model: the drag coefficients must be >= 0 and not both 0, got "
+                             f"{drag_linear_per_s!r}, {drag_quadratic_per_m!r}")
+        if not (time_constant_s >= 0 and demand_limit_mps > 0 and thrust_lag_s >= 0):
+            raise ValueError(f"surge model: time_constant_s and thrust_lag_s must be >= 0 and "
+                             f"demand_limit_mps > 0, got {time_constant_s!r}, {thrust_lag_s!r}, "
+                             f"{demand_limit_mps!r}")
+        self.c1 = float(drag_linear_per_s)
+        self.c2 = float(drag_quadratic_per_m)
+        self.time_constant_s = float(time_constant_s)
+        self.demand_limit_mps = float(demand_limit_mps)
+        self.thrust_lag_s = float(thrust_lag_s)
+        self.speed_mps = 0.0
+        self.thrust_mps2 = 0.0        # thrust per unit mass now (it follows f(w) with the lag)
+
+    def drag(self, speed_mps: float) -> float:
+        """f(v): drag per unit mass, m/s^2, signed like v."""
+        return self.c1 * speed_mps + self.c2 * speed_mps * abs(speed_mps)
+
+    def speed_for_drag(self, accel_mps2: float) -> float:
+        """f^-1: the speed whose drag per unit mass is accel_mps2 (signed)."""
+        a = abs(accel_mps2)
+        if self.c2 == 0.0:
+            v = a / self.c1
+        else:
+            v = (-self.c1 + math.sqrt(self.c1 * self.c1 + 4.0 * self.c2 * a)) / (2.0 * self.c2)
+        return math.copysign(v, accel_mps2)
+
+    def advance(self, demand_mps: float, dt_s: float) -> None:
+        """The estimate after dt_s with the map's throttle for demand_mps applied."""
+        if dt_s <= 0.0:
+            return
+        steps = max(1, int(math.ceil(dt_s / self._SUBSTEP_S - 1e-9)))
+        h = dt_s / steps
+        target = self.drag(demand_mps)
+        follow = 1.0 if self.thrust_lag_s == 0.0 else 1.0 - math.exp(-h / self.thrust_lag_s)
+        thrust, u = self.thrust_mps2, self.speed_mps
+        for _ in range(steps):
+            thrust += (target - thrust) * follow      # thrusters spin up (exact first order)
+            # semi-implicit in the drag: stable whatever the step
+            k = self.c1 + self.c2 * abs(u)
+            u = (u + h * thrust) / (1.0 + h * k)
+        self.thrust_mps2, self.speed_mps = thrust, u
+
+    def demand(self, target_mps: float, dt_s: float) -> float:
+        """The speed to hand the feed-forward map now so that the estimate follows
+        target_mps with time constant tau (0: as fast as the limit allows in dt_s)."""
+        u = self.speed_mps
+        tau = max(self.time_constant_s, dt_s, 1e-3)
+        wanted = self.drag(u) + (target_mps - u) / tau
+        return clamp(self.speed_for_drag(wanted), -self.demand_limit_mps, self.demand_limit_mps)
+
+    def reset(self, speed_mps: float = 0.0) -> None:
+        """Start from a known steady speed (thrust balancing its drag)."""
+        self.speed_mps = float(speed_mps)
+        self.thrust_mps2 = self.drag(self.speed_mps)

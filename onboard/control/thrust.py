@@ -35,6 +35,22 @@ _BISECTION_STEPS = 32          # 2^-32 of the interval: far below PWM resolution
 _STEERING_SCALE_STEPS = 16     # 2^-16 of the steering: far below PWM resolution too
 
 
+def _crossing(f, target: float, low: float, high: float) -> float:
+    """Where the increasing function f reaches target in [low, high], by bisection;
+    the nearer end when target lies outside f's range there."""
+    if f(high) <= target:
+        return high
+    if f(low) >= target:
+        return low
+    for _ in range(_BISECTION_STEPS):
+        mid = 0.5 * (low + high)
+        if f(mid) < target:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
+
+
 def thruster_force(command: float, exponent: float, reverse_ratio: float) -> float:
     """One thruster's thrust for a command in [-1, 1], in units of its full forward thrust."""
     if command >= 0.0:
@@ -57,18 +73,7 @@ def throttle_for_net_thrust(straight_throttle: float, steering: float, exponent:
         return clamp(straight_throttle, -1.0, 1.0)
     room = 1.0 - abs(steering)
     target = net_thrust(straight_throttle, 0.0, exponent, reverse_ratio)
-    low, high = -room, room
-    if net_thrust(high, steering, exponent, reverse_ratio) <= target:
-        return high
-    if net_thrust(low, steering, exponent, reverse_ratio) >= target:
-        return low
-    for _ in range(_BISECTION_STEPS):
-        mid = 0.5 * (low + high)
-        if net_thrust(mid, steering, exponent, reverse_ratio) < target:
-            low = mid
-        else:
-            high = mid
-    return 0.5 * (low + high)
+    return _crossing(lambda t: net_thrust(t, steering, exponent, reverse_ratio), target, -room, room)
 
 
 def steer_and_throttle(straight_throttle: float, steering: float, exponent: float,
@@ -99,15 +104,35 @@ def _unconstrained_throttle(straight_throttle: float, steering: float, exponent:
                             reverse_ratio: float) -> float:
     """As throttle_for_net_thrust, but searching all of [-1, 1] (no room limit)."""
     target = net_thrust(straight_throttle, 0.0, exponent, reverse_ratio)
-    low, high = -1.0, 1.0
-    if net_thrust(high, steering, exponent, reverse_ratio) <= target:
-        return high
-    if net_thrust(low, steering, exponent, reverse_ratio) >= target:
-        return low
-    for _ in range(_BISECTION_STEPS):
-        mid = 0.5 * (low + high)
-        if net_thrust(mid, steering, exponent, reverse_ratio) < target:
-            low = mid
-        else:
-            high = mid
-    return 0.5 * (low + high)
+    return _crossing(lambda t: net_thrust(t, steering, exponent, reverse_ratio), target, -1.0, 1.0)
+
+
+def yaw_thrust(throttle: float, steering: float, exponent: float, reverse_ratio: float) -> float:
+    """The thrusters' differential (left minus right) for the mixer's left = t + s,
+    right = t - s, in units of one thruster's full forward thrust: what turns the boat."""
+    return (thruster_force(throttle + steering, exponent, reverse_ratio)
+            - thruster_force(throttle - steering, exponent, reverse_ratio))
+
+
+def steering_for_yaw(yaw_demand: float, throttle: float, exponent: float,
+                     reverse_ratio: float) -> float:
+    """The steering whose differential thrust at this throttle is yaw_demand (in [-1, 1])
+    times the differential of full steering at zero throttle (a turn in place), within
+    |steering| <= 1 - |throttle|.
+
+    Why. A propeller's thrust grows with the square of its command, so at zero
+    throttle the turning moment of a steering s is (1 + r) s^2: a heading loop that
+    outputs steering linearly in its error has almost no gain for small errors (on
+    the bay a 20 deg correction in place took 3.3 s to 90 %, a 90 deg one 2.6 s).
+    Inverting the thrust curve makes the loop's output a yaw MOMENT, as the Nomoto
+    model it is tuned on assumes (thrust linearisation; ArduPilot's MOT_THST_EXPO
+    does the same for the throttle). At cruising throttle t the differential is
+    about 4 t s, nearly linear already, and this changes little."""
+    yaw_demand = clamp(yaw_demand, -1.0, 1.0)
+    if yaw_demand == 0.0:
+        return 0.0
+    full = yaw_thrust(0.0, 1.0, exponent, reverse_ratio)
+    target = abs(yaw_demand) * full
+    room = max(0.0, 1.0 - abs(throttle))
+    s = _crossing(lambda x: yaw_thrust(throttle, x, exponent, reverse_ratio), target, 0.0, room)
+    return s if yaw_demand > 0 else -s

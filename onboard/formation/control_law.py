@@ -111,7 +111,8 @@ EDGE_MARGIN_RAD = math.radians(6.0)
 @dataclass(frozen=True)
 class ControlParams:
     gain_per_s: float = 0.5           # k in u = k A q (A normalised: eigenvalues in [-1, -margin])
-    distance_gain_mps: float = 0.3    # g in g*atan(|q_ij| - d*_ij)
+    distance_gain_mps: float = 0.3    # g: slope of the distance term near d*, m/s per m
+    distance_saturation_m: float = 0.5   # e0 in g*e0*atan((|q_ij| - d*_ij)/e0): caps it at g*e0*pi/2
     max_speed_mps: float = 1.5        # saturation of |u|
     deadband_mps: float = 0.005       # below this |u| the boat holds (no hunting at rest)
     avoid_radius_m: float = 1.4       # keep-out radius around another boat's centre (< spacing/2)
@@ -121,6 +122,7 @@ class ControlParams:
     escape_speed_mps: float = 0.4
     escape_duration_s: float = 3.0
     brake_decel_mps2: float = 0.25    # braking envelope: the deceleration we count on
+    separation_gain_per_s: float = 1.0   # back away from a boat inside avoid_radius_m (0: off)
     # Loose start (off at 1.0): the distance term first aims at loose_scale times the
     # desired distances for loose_hold_s, then shrinks to 1 over loose_ramp_s.
     loose_scale: float = 1.0
@@ -129,21 +131,72 @@ class ControlParams:
     rebalance_missing: bool = True    # re-balance the row when neighbours are missing
     join_speed_mps: float = 0.8       # no neighbour in view, others are: close on them
     obstacle_hold_s: float = 0.3      # a boat that drops out of view still counts for avoidance
+    # Stern first (0: never): a velocity behind the beam and at most this fast is made
+    # by backing along it instead of turning round; the switch has this hysteresis.
+    reverse_speed_mps: float = 0.3
+    reverse_hysteresis_rad: float = 0.7
+    # Integral action in the compass frame (0: off): u += k_i * integral of u, |k_i I| <=
+    # integral_limit_mps, integrated only in formation mode while |u| < integral_zone_mps.
+    integral_gain_per_s: float = 0.1
+    integral_limit_mps: float = 0.2
+    integral_zone_mps: float = 0.3
+    # Cruise (0: station keeping): the swarm moves at cruise_speed_mps along the shape
+    # plane's direction cruise_direction_deg (counter-clockwise from its x axis), each boat
+    # finding it from its own fit of the shape to its neighbours: full when that fit's rms
+    # residual is below cruise_fit_full_m, none above cruise_fit_zero_m.
+    cruise_speed_mps: float = 0.2
+    cruise_direction_deg: float = 90.0
+    cruise_fit_full_m: float = 0.3
+    cruise_fit_zero_m: float = 1.0
+    # The heading loop aims at cruise + this fraction of the formation's correction (the
+    # surge takes all of it): lateral corrections by small tilts, not by turning round.
+    heading_correction_weight: float = 0.25
+    # The formation mission's surge model (onboard/mission/formation.py; both drags 0: off,
+    # the speed goes to the feed-forward map as it is): per unit mass the hull's surge drag
+    # is c1 u + c2 u|u| (a coast-down gives them); the speed follows the law's with time
+    # constant speed_time_constant_s, braking with reverse thrust. The braking envelope
+    # allows for that lag.
+    surge_drag_linear_per_s: float = 0.0
+    surge_drag_quadratic_per_m: float = 0.0
+    speed_time_constant_s: float = 0.5
+    thrust_lag_s: float = 0.0          # the thrusters' spin-up, first order (calibration)
+
+    @property
+    def surge_model(self) -> bool:
+        """Whether the mission runs its surge model (onboard/control/speed.py SurgeModel)."""
+        return self.surge_drag_linear_per_s > 0.0 or self.surge_drag_quadratic_per_m > 0.0
 
     def __post_init__(self):
         for name in ("gain_per_s", "max_speed_mps", "avoid_radius_m", "detect_radius_m",
-                     "escape_speed_mps", "brake_decel_mps2", "join_speed_mps"):
+                     "distance_saturation_m", "escape_speed_mps", "brake_decel_mps2",
+                     "join_speed_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"formation control: {name} must be > 0, got {value!r}")
         for name in ("distance_gain_mps", "deadband_mps", "gridlock_wait_s",
                      "gridlock_stagger_s", "escape_duration_s", "loose_hold_s", "loose_ramp_s",
-                     "obstacle_hold_s"):
+                     "obstacle_hold_s", "separation_gain_per_s", "reverse_speed_mps",
+                     "reverse_hysteresis_rad", "integral_gain_per_s", "integral_limit_mps",
+                     "integral_zone_mps", "cruise_speed_mps", "cruise_fit_full_m",
+                     "cruise_fit_zero_m", "heading_correction_weight", "surge_drag_linear_per_s",
+                     "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"formation control: {name} must be >= 0, got {value!r}")
+        if not math.isfinite(self.cruise_direction_deg):
+            raise ValueError(f"formation control: cruise_direction_deg must be finite, got "
+                             f"{self.cruise_direction_deg!r}")
         if not (math.isfinite(self.loose_scale) and self.loose_scale >= 1.0):
             raise ValueError(f"formation control: loose_scale must be >= 1, got {self.loose_scale!r}")
+        if self.reverse_hysteresis_rad >= HALF_PI:
+            raise ValueError("formation control: reverse_hysteresis_rad must be below pi/2, got "
+                             f"{self.reverse_hysteresis_rad!r}")
+        if self.heading_correction_weight > 1.0:
+            raise ValueError("formation control: heading_correction_weight must be in [0, 1], got "
+                             f"{self.heading_correction_weight!r}")
+        if self.cruise_fit_zero_m <= self.cruise_fit_full_m:
+            raise ValueError("formation control: cruise_fit_zero_m must exceed cruise_fit_full_m "
+                             f"({self.cruise_fit_zero_m} <= {self.cruise_fit_full_m})")
         if self.detect_radius_m <= self.avoid_radius_m:
             raise ValueError("formation control: detect_radius_m must exceed avoid_radius_m "
                              f"({self.detect_radius_m} <= {self.avoid_radius_m})")
@@ -250,13 +303,55 @@ def formation_velocity(gains: AgentGains, observations: Observations, params: Co
         u += params.gain_per_s * row[j] * q
         dist = abs(q)
         if dist > 1e-9 and params.distance_gain_mps > 0:
-            u += (params.distance_gain_mps * math.atan(dist - scale * gains.desired_distance_m[j])
-                  * q / dist)
+            e0 = params.distance_saturation_m
+            u += (params.distance_gain_mps * e0
+                  * math.atan((dist - scale * gains.desired_distance_m[j]) / e0) * q / dist)
         used += 1
     speed = abs(u)
     if speed > params.max_speed_mps:
         u *= params.max_speed_mps / speed
     return plane_to_body(u), used
+
+
+def shape_orientation(gains: AgentGains, observations: Observations) -> tuple[complex, float, int] | None:
+    """How the desired shape sits in this boat's body frame, from the neighbours it
+    sees: (e^{i phi}, rms fit residual m, neighbours used), phi the rotation from the
+    shape plane to the body plane that best maps the desired offsets z_j - z_i onto the
+    measured q_j (least squares about the boat itself), or None with fewer than 2."""
+    num = 0j
+    pairs = []
+    for j, b in gains.desired_offset.items():
+        m = _finite_pair(observations.get(j)) if j in observations else None
+        if m is None or b == 0:
+            continue
+        q = body_to_plane(*m)
+        pairs.append((q, b))
+        num += b.conjugate() * q
+    if len(pairs) < 2 or abs(num) == 0.0:
+        return None
+    rot = num / abs(num)
+    residual = math.sqrt(sum(abs(q - rot * b) ** 2 for q, b in pairs) / len(pairs))
+    return rot, residual, len(pairs)
+
+
+def cruise_velocity(gains: AgentGains, observations: Observations,
+                    params: ControlParams) -> tuple[float, float]:
+    """The common cruise velocity (x_fwd, y_stbd) in this boat's body frame: the shape
+    plane's cruise direction seen through the boat's own fit of the shape, faded out
+    while the fit is poor (a tangled start has no meaningful shape orientation)."""
+    if params.cruise_speed_mps <= 0.0:
+        return (0.0, 0.0)
+    fit = shape_orientation(gains, observations)
+    if fit is None:
+        return (0.0, 0.0)
+    rot, residual, _ = fit
+    full, zero = params.cruise_fit_full_m, params.cruise_fit_zero_m
+    if residual >= zero:
+        return (0.0, 0.0)
+    fade = 1.0 if residual <= full else (zero - residual) / (zero - full)
+    direction = rot * complex(math.cos(math.radians(params.cruise_direction_deg)),
+                              math.sin(math.radians(params.cruise_direction_deg)))
+    return plane_to_body(params.cruise_speed_mps * fade * direction)
 
 
 def rebalanced_row(row: Mapping[int, complex], desired_offset: Mapping[int, complex],
@@ -335,6 +430,28 @@ def avoid_collisions(velocity_body: tuple[float, float], observations: Observati
     return Avoidance((0.0, 0.0), "blocked")
 
 
+def separation_velocity(observations: Observations, params: ControlParams,
+                        own_id: int | None = None) -> tuple[float, float]:
+    """Away from every boat seen inside the keep-out radius, by separation_gain_per_s
+    times how far inside it is, capped at escape_speed_mps (body frame)."""
+    if params.separation_gain_per_s <= 0.0:
+        return (0.0, 0.0)
+    sx = sy = 0.0
+    for j, value in observations.items():
+        m = _finite_pair(value)
+        if j == own_id or m is None:
+            continue
+        dist = math.hypot(*m)
+        if 0.0 < dist < params.avoid_radius_m:
+            push = params.separation_gain_per_s * (params.avoid_radius_m - dist)
+            sx -= push * m[0] / dist
+            sy -= push * m[1] / dist
+    speed = math.hypot(sx, sy)
+    if speed > params.escape_speed_mps:
+        sx, sy = sx * params.escape_speed_mps / speed, sy * params.escape_speed_mps / speed
+    return (sx, sy)
+
+
 def join_velocity(observations: Observations, params: ControlParams,
                   own_id: int | None = None) -> tuple[float, float] | None:
     """None of its neighbours in view but other boats are: head for the nearest one,
@@ -357,6 +474,9 @@ def braking_speed_limit(direction_rad: float, observations: Observations,
                         params: ControlParams, own_id: int | None = None) -> float:
     """Largest speed along direction_rad (body frame) inside the braking envelope."""
     limit = math.inf
+    # With the mission's surge model, the speed follows a falling limit with its time
+    # constant: it overshoots the envelope by about decel * lag, so that much is held back.
+    lag = params.speed_time_constant_s if params.surge_model else 0.0
     for j, value in observations.items():
         if j == own_id:
             continue
@@ -367,7 +487,8 @@ def braking_speed_limit(direction_rad: float, observations: Observations,
         if closing <= 1e-9:
             continue
         gap = max(0.0, math.hypot(*m) - params.avoid_radius_m)
-        limit = min(limit, math.sqrt(params.brake_decel_mps2 * gap) / closing)
+        v = math.sqrt(params.brake_decel_mps2 * gap) - params.brake_decel_mps2 * lag
+        limit = min(limit, max(0.0, v) / closing)
     return limit
 
 
@@ -384,30 +505,83 @@ def limit_for_braking(velocity_body: tuple[float, float], observations: Observat
 
 
 def boat_command(velocity_body: tuple[float, float], observations: Observations,
-                 params: ControlParams, mode: str, own_id: int | None = None) -> FormationCommand:
-    """Desired velocity -> heading change and speed for a boat that moves along its bow."""
+                 params: ControlParams, mode: str, own_id: int | None = None,
+                 reversing: bool = False,
+                 axis_body: tuple[float, float] | None = None) -> FormationCommand:
+    """Desired velocity -> heading change and signed speed for a boat that moves along
+    its axis: ahead along the bow, or, when `reversing`, stern first (speed < 0, the
+    heading change then points the STERN at the velocity). axis_body: aim the axis at
+    this direction instead of the velocity's (the speed is the velocity's component
+    along the bow either way)."""
     vx, vy = velocity_body
     speed = math.hypot(vx, vy)
     if speed == 0.0:
         return FormationCommand(0.0, 0.0, mode, (0.0, 0.0))
-    heading_rel = math.atan2(vy, vx)
-    along = speed * math.cos(heading_rel) if abs(heading_rel) < HALF_PI else 0.0
-    if along > 0.0 and _inside(0.0, collision_cones(observations, params, own_id)):
-        along = 0.0                          # the bow points at someone: turn first
-    along = min(along, braking_speed_limit(0.0, observations, params, own_id))
-    return FormationCommand(heading_rel, min(along, params.max_speed_mps), mode, (vx, vy))
+    theta = math.atan2(vy, vx)
+    aim = theta if axis_body is None or axis_body == (0.0, 0.0) else math.atan2(axis_body[1], axis_body[0])
+    heading_rel = _wrap(aim - math.pi) if reversing else aim
+    # The component of the velocity along the boat's axis. Ahead only, unless the boat
+    # may back (then signed, whichever end the heading loop brings to the velocity).
+    along = speed * math.cos(theta)
+    if params.reverse_speed_mps <= 0.0:
+        along = max(along, 0.0)
+    cones = collision_cones(observations, params, own_id)
+    if along > 0.0:
+        if _inside(0.0, cones):
+            along = 0.0                      # the bow points at someone: turn first
+        along = min(along, braking_speed_limit(0.0, observations, params, own_id),
+                    params.max_speed_mps)
+    elif along < 0.0:
+        if _inside(math.pi, cones):
+            along = 0.0                      # the stern points at someone: turn first
+        along = max(along, -braking_speed_limit(math.pi, observations, params, own_id),
+                    -params.reverse_speed_mps)
+    return FormationCommand(heading_rel, along, mode, (vx, vy))
+
+
+def wants_reverse(velocity_body: tuple[float, float], params: ControlParams,
+                  reversing: bool) -> bool:
+    """Stern-first or not, with hysteresis: back when the velocity is slow enough and
+    more than (90 deg + hysteresis) off the bow; keep backing until it comes within
+    (90 deg - hysteresis) of the bow or gets too fast (then the boat turns round)."""
+    if params.reverse_speed_mps <= 0.0:
+        return False
+    vx, vy = velocity_body
+    speed = math.hypot(vx, vy)
+    if speed == 0.0:
+        return reversing
+    off_bow = abs(math.atan2(vy, vx))
+    if reversing:
+        return speed <= 1.5 * params.reverse_speed_mps and off_bow > HALF_PI - params.reverse_hysteresis_rad
+    return speed <= params.reverse_speed_mps and off_bow > HALF_PI + params.reverse_hysteresis_rad
+
+
+def body_to_compass(xy: tuple[float, float], heading_rad: float) -> complex:
+    """A body-frame vector (x fwd, y stbd) in the compass frame (north', east'), as
+    north' + i east'. The compass may be off true north by any constant angle."""
+    c, s = math.cos(heading_rad), math.sin(heading_rad)
+    return complex(xy[0] * c - xy[1] * s, xy[0] * s + xy[1] * c)
+
+
+def compass_to_body(v: complex, heading_rad: float) -> tuple[float, float]:
+    c, s = math.cos(heading_rad), math.sin(heading_rad)
+    return (v.real * c + v.imag * s, -v.real * s + v.imag * c)
 
 
 @dataclass
 class FormationController:
     """One boat's controller: the pure law plus its little state (the gridlock timer,
-    the loose-start clock, the boats seen in the last obstacle_hold_s)."""
+    the loose-start clock, the boats seen in the last obstacle_hold_s, whether it is
+    backing, and the integral in its compass frame)."""
     gains: AgentGains
     params: ControlParams = field(default_factory=ControlParams)
     _blocked_since_s: float | None = None
     _escape_until_s: float | None = None
     _started_s: float | None = None
     _last_seen: dict = field(default_factory=dict)      # id -> (time_s, (x, y)) for avoidance
+    _reversing: bool = False
+    _integral: complex = 0j            # compass frame (north' + i east'), m; k_i times it is m/s
+    _integral_time_s: float | None = None
 
     def scale(self, now_s: float) -> float:
         """Distance scale of the loose start at now_s (1 when it is off or over)."""
@@ -426,6 +600,15 @@ class FormationController:
     def escape_wait_s(self) -> float:
         return self.params.gridlock_wait_s + self.params.gridlock_stagger_s * (self.gains.boat_id % 10)
 
+    @property
+    def integral_push_compass(self) -> complex:
+        """k_i times the integral: the steady push, m/s, compass frame (north' + i east')."""
+        return self.params.integral_gain_per_s * self._integral
+
+    @property
+    def reversing(self) -> bool:
+        return self._reversing
+
     def _with_recent(self, observations: Observations, now_s: float) -> dict:
         """Observations plus boats seen within obstacle_hold_s but not now (their last
         body-frame position, a little stale): one missed detection must not open a
@@ -441,14 +624,47 @@ class FormationController:
         merged.update({j: v for j, v in observations.items() if _finite_pair(v) is not None})
         return merged
 
-    def step(self, observations: Observations, now_s: float) -> FormationCommand:
+    def _push(self, heading_rad: float | None) -> tuple[float, float]:
+        """The integral's steady push in the body frame now (zero without a heading)."""
+        if self.params.integral_gain_per_s <= 0.0 or heading_rad is None or not math.isfinite(heading_rad):
+            return (0.0, 0.0)
+        return compass_to_body(self.integral_push_compass, heading_rad)
+
+    def _accumulate(self, velocity: tuple[float, float], heading_rad: float | None, now_s: float,
+                    active: bool) -> None:
+        """Integral action: the law's velocity integrated in the compass frame. A steady
+        relative drift (wind on hulls at different headings) needs a steady push, which
+        a proportional law gets only from a steady formation error; the integral
+        supplies it instead. Why the compass frame: the push belongs to the wind and the
+        water, not to the bow, and a compass offset is a constant rotation of that frame,
+        which the law does not mind (the velocity goes in and the push comes out through
+        the same rotation). Only in plain formation mode (not joining, deflected, blocked
+        or escaping) and only near the formation (|u| < integral_zone_mps)."""
+        p = self.params
+        if p.integral_gain_per_s <= 0.0 or heading_rad is None or not math.isfinite(heading_rad):
+            return
+        dt = 0.0 if self._integral_time_s is None else min(max(now_s - self._integral_time_s, 0.0), 0.5)
+        self._integral_time_s = now_s
+        if not active or math.hypot(*velocity) >= p.integral_zone_mps:
+            return
+        self._integral += body_to_compass(velocity, heading_rad) * dt
+        cap = p.integral_limit_mps / p.integral_gain_per_s
+        if abs(self._integral) > cap:
+            self._integral *= cap / abs(self._integral)
+
+    def step(self, observations: Observations, now_s: float,
+             heading_rad: float | None = None) -> FormationCommand:
+        """One control step. heading_rad: the boat's compass heading (any constant offset
+        from north will do), used only by the integral action; None: no integral."""
         p = self.params
         own = self.gains.boat_id
         if self._started_s is None:
             self._started_s = now_s
-        velocity, used = formation_velocity(self.gains, observations, p, self.scale(now_s))
+        law, used = formation_velocity(self.gains, observations, p, self.scale(now_s))
         observations = self._with_recent(observations, now_s)
+        cruise = (0.0, 0.0)
         if used == 0:
+            self._accumulate(law, heading_rad, now_s, active=False)
             velocity = join_velocity(observations, p, own)
             if velocity is None:
                 self._blocked_since_s = self._escape_until_s = None
@@ -456,15 +672,23 @@ class FormationController:
             mode = "join"
         else:
             mode = "formation"
+            push = self._push(heading_rad)
+            cruise = cruise_velocity(self.gains, observations, p)
+            velocity = (law[0] + push[0] + cruise[0], law[1] + push[1] + cruise[1])
+        separation = separation_velocity(observations, p, own)
         if math.hypot(*velocity) < p.deadband_mps:
             self._blocked_since_s = self._escape_until_s = None
+            self._accumulate(law, heading_rad, now_s, active=mode == "formation")
+            if separation != (0.0, 0.0):
+                return self._command(separation, observations, "separating", cruise)
             return FormationCommand(0.0, 0.0, "hold", velocity)
         avoidance = avoid_collisions(velocity, observations, p, escape=False, own_id=own)
         if avoidance.mode != "blocked":
             self._blocked_since_s = self._escape_until_s = None
             mode = mode if avoidance.mode == "clear" else avoidance.mode
-            velocity = limit_for_braking(avoidance.velocity_body, observations, p, own)
-            return boat_command(velocity, observations, p, mode, own)
+            self._accumulate(law, heading_rad, now_s, active=mode == "formation")
+            return self._finish(avoidance.velocity_body, separation, observations, mode, cruise)
+        self._accumulate(law, heading_rad, now_s, active=False)
         if self._blocked_since_s is None:
             self._blocked_since_s = now_s
         if self._escape_until_s is None and now_s - self._blocked_since_s >= self.escape_wait_s():
@@ -474,5 +698,32 @@ class FormationController:
                 avoidance = avoid_collisions(velocity, observations, p, escape=True, own_id=own)
             else:                            # escape spent: wait again before the next one
                 self._blocked_since_s, self._escape_until_s = now_s, None
-        velocity = limit_for_braking(avoidance.velocity_body, observations, p, own)
-        return boat_command(velocity, observations, p, avoidance.mode, own)
+        mode = avoidance.mode
+        if mode == "blocked" and separation != (0.0, 0.0):
+            mode = "separating"
+        return self._finish(avoidance.velocity_body, separation, observations, mode, cruise)
+
+    def _finish(self, velocity, separation, observations, mode, cruise) -> FormationCommand:
+        """The braking envelope, then the separation push (it points away from the boats
+        it backs off from, so the envelope has nothing to add), then the boat command."""
+        velocity = limit_for_braking(velocity, observations, self.params, self.gains.boat_id)
+        if separation != (0.0, 0.0):
+            velocity = (velocity[0] + separation[0], velocity[1] + separation[1])
+        return self._command(velocity, observations, mode, cruise)
+
+    def _command(self, velocity: tuple[float, float], observations: Observations, mode: str,
+                 cruise: tuple[float, float]) -> FormationCommand:
+        """Where the axis points and which end leads. In plain formation mode the axis aims
+        at cruise + heading_correction_weight * (the rest): cruising, a boat corrects its
+        lateral place by tilting a little off the common course, not by turning to every
+        correction, and its surge still takes the whole correction along the bow."""
+        p = self.params
+        axis = None
+        if mode == "formation" and cruise != (0.0, 0.0) and p.heading_correction_weight < 1.0:
+            c = p.heading_correction_weight
+            axis = (cruise[0] + c * (velocity[0] - cruise[0]), cruise[1] + c * (velocity[1] - cruise[1]))
+        cruising = math.hypot(*cruise) >= 0.5 * p.cruise_speed_mps > 0.0
+        # cruise bow first: backing is for corrections, not for the voyage
+        self._reversing = (not cruising) and wants_reverse(velocity if axis is None else axis, p,
+                                                           self._reversing)
+        return boat_command(velocity, observations, p, mode, self.gains.boat_id, self._reversing, axis)

@@ -8,13 +8,21 @@ off, with each boat's heading reference rotated by a random angle, and with the
 simulator's world frame shifted).
 
 The formation law (onboard/formation/control_law.py) returns a heading change
-relative to the bow and a speed along it. The heading command is the current
-heading plus that change: the heading loop then sees an error of exactly
-heading_rel, so whatever fixed offset the compass has cancels, and the mission
-never needs a true heading. The speed goes to the throttle through the
-feed-forward map only (onboard/control/speed.py `open_loop`): without GPS
-there is no speed over ground to close a loop on, and the formation law itself
-is the feedback (on measured relative positions).
+relative to the bow and a signed speed along it (negative: stern first). The
+heading command is the current heading plus that change: the heading loop then
+sees an error of exactly heading_rel, so whatever fixed offset the compass has
+cancels, and the mission never needs a true heading. The compass heading also
+goes to the law for its integral action, which lives in the compass frame (a
+constant rotation of the world's, whatever the offset).
+
+The speed goes to the throttle through the feed-forward map only
+(onboard/control/speed.py `open_loop`): without GPS there is no speed over
+ground to close a loop on, and the formation law itself is the feedback (on
+measured relative positions). With a surge model configured
+(`surge_drag_linear_per_s`, `surge_drag_quadratic_per_m`), the speed handed to
+the map is the model's demand (`SurgeModel`): it follows the law's speed with
+time constant `speed_time_constant_s`, with quick starts and reverse thrust to
+brake, which the hull's drag alone does not give.
 
 Pure: no I/O. The app loads the gains file and builds this from it.
 """
@@ -24,6 +32,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from onboard.control.own_state import AttitudeState
+from onboard.control.speed import SurgeModel
 from onboard.formation.control_law import (ControlParams, FormationCommand, FormationController,
                                            agent_gains, params_for_shape)
 from onboard.formation.gain_design import GainDesign
@@ -44,9 +53,11 @@ class FormationStatus:
     active: bool
     heading_cmd_rad: float        # autopilot heading frame (whatever its offset), (-pi, pi]
     heading_rel_rad: float        # from the bow, starboard +
-    speed_cmd_mps: float          # along the bow, >= 0
+    speed_cmd_mps: float          # for the feed-forward map, along the bow (< 0: astern)
     neighbours: tuple[int, ...]   # ids used (seen and fresh this tick), ascending
     velocity_body_mps: tuple[float, float]   # the law's desired (x_fwd, y_stbd) after avoidance
+    speed_target_mps: float = 0.0     # the law's speed along the bow (< 0: stern first)
+    speed_estimate_mps: float | None = None   # the surge model's speed (None: no model)
 
 
 class FormationMission:
@@ -60,22 +71,49 @@ class FormationMission:
         self.gains = agent_gains(design, boat_id)
         self.controller = FormationController(gains=self.gains, params=self.params)
         self.last: FormationCommand | None = None
+        p = self.params
+        self.surge: SurgeModel | None = None
+        if p.surge_model:
+            self.surge = SurgeModel(p.surge_drag_linear_per_s, p.surge_drag_quadratic_per_m,
+                                    p.speed_time_constant_s, p.max_speed_mps, p.thrust_lag_s)
+        self._last_demand_mps = 0.0
+        self._last_step_s: float | None = None
 
     @property
     def neighbour_ids(self) -> tuple[int, ...]:
         return tuple(sorted(self.gains.gains))
 
+    # The app steps the mission on every tick it is in control; a longer gap means
+    # it sent neutral commands (not ready), i.e. no thrust, in between.
+    _MAX_HELD_S = 0.25
+
+    def _speed_demand(self, target_mps: float, active: bool, now_s: float) -> float:
+        if self.surge is None:
+            return target_mps
+        if self._last_step_s is not None:
+            gap = now_s - self._last_step_s
+            self.surge.advance(self._last_demand_mps if gap <= self._MAX_HELD_S else 0.0, gap)
+        dt = 0.1 if self._last_step_s is None else max(now_s - self._last_step_s, 1e-3)
+        self._last_step_s = now_s
+        demand = self.surge.demand(target_mps, dt) if active else 0.0
+        self._last_demand_mps = demand
+        return demand
+
     def step(self, attitude: AttitudeState, neighbours: Mapping[int, tuple[float, float]],
              now_s: float) -> FormationStatus:
-        command = self.controller.step(neighbours, now_s)
+        command = self.controller.step(neighbours, now_s, attitude.heading_rad)
         self.last = command
+        active = command.mode not in _IDLE_MODES
         heading_cmd = wrap_pi(attitude.heading_rad + command.heading_rel_rad)
+        demand = self._speed_demand(command.speed_mps, active, now_s)
         return FormationStatus(
             mode=command.mode,
-            active=command.mode not in _IDLE_MODES,
+            active=active,
             heading_cmd_rad=heading_cmd,
             heading_rel_rad=command.heading_rel_rad,
-            speed_cmd_mps=command.speed_mps,
+            speed_cmd_mps=demand,
             neighbours=tuple(sorted(neighbours)),
             velocity_body_mps=tuple(command.velocity_body),
+            speed_target_mps=command.speed_mps,
+            speed_estimate_mps=None if self.surge is None else self.surge.speed_mps,
         )

@@ -5,8 +5,9 @@ import pytest
 
 from onboard.formation.control_law import (
     AgentGains, ControlParams, FormationController, agent_gains, avoid_collisions,
-    boat_command, braking_speed_limit, collision_cones, formation_velocity, join_velocity,
-    params_for_shape, rebalanced_row)
+    body_to_compass, boat_command, braking_speed_limit, collision_cones, cruise_velocity,
+    formation_velocity, join_velocity, params_for_shape, rebalanced_row, separation_velocity,
+    shape_orientation, wants_reverse)
 from onboard.formation.shapes import load_shape
 
 PARAMS = ControlParams()
@@ -119,15 +120,53 @@ def test_missing_and_broken_measurements_are_absent_terms(design_for):
         assert controller.step(partial, 0.2).speed_mps >= 0
 
 
-def test_no_reverse_and_speed_is_the_bow_component():
+def test_speed_is_the_bow_component_and_never_astern_when_backing_is_off():
     obs = {}
     ahead = boat_command((1.0, 0.0), obs, PARAMS, "formation")
     assert ahead.heading_rel_rad == 0.0 and ahead.speed_mps == pytest.approx(1.0)
     stbd = boat_command((0.5, 0.5 * math.sqrt(3)), obs, PARAMS, "formation")
     assert stbd.heading_rel_rad == pytest.approx(math.radians(60))      # to starboard: +
     assert stbd.speed_mps == pytest.approx(0.5)
-    astern = boat_command((-1.0, 0.1), obs, PARAMS, "formation")
+    no_backing = ControlParams(reverse_speed_mps=0.0)
+    astern = boat_command((-1.0, 0.1), obs, no_backing, "formation")
     assert astern.speed_mps == 0.0 and abs(astern.heading_rel_rad) > 3.0
+
+
+def test_backing_points_the_stern_at_the_velocity_slowly():
+    obs = {}
+    v = (-0.2, 0.05)                                    # behind, a little to starboard
+    back = boat_command(v, obs, PARAMS, "formation", reversing=True)
+    # the stern turns towards the velocity: the bow swings to port
+    assert back.heading_rel_rad == pytest.approx(math.atan2(0.05, -0.2) - math.pi)
+    assert back.speed_mps == pytest.approx(-0.2)       # the component along the bow, astern
+    fast = boat_command((-1.0, 0.0), obs, PARAMS, "formation", reversing=True)
+    assert fast.speed_mps == pytest.approx(-PARAMS.reverse_speed_mps)
+    # turning round (not backing) with backing allowed: it already moves the right way
+    turning = boat_command((-1.0, 0.1), obs, PARAMS, "formation")
+    assert abs(turning.heading_rel_rad) > 3.0 and turning.speed_mps == pytest.approx(-PARAMS.reverse_speed_mps)
+    # a boat close astern: the stern must not drive into it
+    assert boat_command(v, {7: (-1.8, 0.0)}, PARAMS, "formation", reversing=True).speed_mps == 0.0
+    # ... and the braking envelope holds astern too
+    quick = ControlParams(reverse_speed_mps=1.0)
+    assert boat_command((-1.0, 0.0), {7: (-2.4, 0.0)}, quick, "formation", reversing=True).speed_mps \
+        == pytest.approx(-math.sqrt(0.25 * 1.0))
+
+
+def test_backing_switches_with_hysteresis_and_only_when_slow():
+    p = ControlParams(reverse_speed_mps=0.3, reverse_hysteresis_rad=math.radians(40))
+
+    def v(deg, speed=0.2):
+        return (speed * math.cos(math.radians(deg)), speed * math.sin(math.radians(deg)))
+
+    assert not wants_reverse(v(120), p, reversing=False)        # within 90 + 40 of the bow
+    assert wants_reverse(v(140), p, reversing=False)
+    assert wants_reverse(v(-140), p, reversing=False)
+    assert wants_reverse(v(60), p, reversing=True)              # keeps backing down to 90 - 40
+    assert not wants_reverse(v(45), p, reversing=True)
+    assert not wants_reverse(v(170, speed=0.35), p, reversing=False)   # too fast: turn round
+    assert wants_reverse(v(170, speed=0.4), p, reversing=True)         # ... but 1.5x to stop backing
+    assert not wants_reverse(v(170, speed=0.5), p, reversing=True)
+    assert not wants_reverse(v(170), ControlParams(reverse_speed_mps=0.0), reversing=True)
 
 
 def test_cone_deflects_keeping_speed_and_ties_go_to_starboard():
@@ -144,7 +183,7 @@ def test_cone_deflects_keeping_speed_and_ties_go_to_starboard():
 
 
 def test_blocked_then_gridlock_escape():
-    obs = {7: (1.2, 0.0), 8: (0.0, 1.5), 9: (0.0, -1.5)}  # close ahead and on both beams
+    obs = {7: (1.5, 0.0), 8: (0.0, 1.5), 9: (0.0, -1.5)}  # close ahead and on both beams
     assert avoid_collisions((1.0, 0.0), obs, PARAMS).mode == "blocked"
     escape = avoid_collisions((1.0, 0.0), obs, PARAMS, escape=True)
     assert escape.mode == "escape"
@@ -250,3 +289,196 @@ def test_a_boat_that_blinks_out_still_blocks(design_for):
     assert controller.step({7: (2.0, 0.0)}, 0.1).mode == "blocked"       # 8, 9 blinked
     assert controller.step({7: (2.0, 0.0)}, 0.1 + PARAMS.obstacle_hold_s + 0.05).mode \
         == "deflected"
+
+
+# ---------------------------------------------------------------- additions for the hull
+
+def test_distance_term_keeps_its_slope_but_is_capped():
+    gains = AgentGains(1, {2: 0j}, {2: 3.0})              # distance term only
+    p = ControlParams(distance_gain_mps=0.3, distance_saturation_m=0.5)
+    near, _ = formation_velocity(gains, {2: (3.01, 0.0)}, p)
+    assert near[0] == pytest.approx(0.3 * 0.01, rel=1e-3)          # slope g at d*
+    far, _ = formation_velocity(gains, {2: (30.0, 0.0)}, p)
+    close, _ = formation_velocity(gains, {2: (1.5, 0.0)}, p)
+    cap = 0.3 * 0.5 * math.pi / 2
+    assert cap * 0.97 < far[0] < cap and -cap < close[0] < -cap * 0.75
+    # the authors' form is e0 = 1 m
+    authors, _ = formation_velocity(gains, {2: (4.0, 0.0)}, ControlParams(distance_saturation_m=1.0))
+    assert authors[0] == pytest.approx(0.3 * math.atan(1.0))
+
+
+def test_the_mirror_image_is_not_held_by_the_distance_term(design_for):
+    """Mirrored (rows swapped), squashed to half height, the raft is pushed on through
+    the squash by the barycentric term: a capped distance term cannot hold it there
+    (with the uncapped atan(d - d*) it does, and swarms stayed stuck mirrored)."""
+    design = design_for("raft-2x3")
+    shape = design.shape
+    squashed_mirror = shape.positions_m.real - 0.5j * shape.positions_m.imag
+    for params, through in ((PARAMS, True), (ControlParams(distance_saturation_m=1.0), False)):
+        north = 0.0                                        # heading 0: x fwd is north
+        for boat in (1, 2, 3):                             # the row that must go up
+            obs = body_view(shape, boat, squashed_mirror, 0.0)
+            north += formation_velocity(agent_gains(design, boat), obs, params)[0][0] / 3
+        assert (north > 0.02) == through and (north < -0.02) != through, (params, north)
+
+
+def test_separation_backs_away_from_a_boat_inside_the_keep_out():
+    assert separation_velocity({7: (2.0, 0.0)}, PARAMS) == (0.0, 0.0)
+    sx, sy = separation_velocity({7: (1.2, 0.0)}, PARAMS)
+    assert sx == pytest.approx(-PARAMS.separation_gain_per_s * 0.2) and sy == 0.0
+    assert math.hypot(*separation_velocity({7: (0.1, 0.1)}, PARAMS)) == pytest.approx(PARAMS.escape_speed_mps)
+    both = separation_velocity({7: (1.0, 0.0), 8: (-1.0, 0.0)}, PARAMS)
+    assert math.hypot(*both) < 1e-12                       # squeezed evenly: no way out
+    assert separation_velocity({7: (1.0, 0.0)}, ControlParams(separation_gain_per_s=0.0)) == (0.0, 0.0)
+    # a boat holding still with an intruder alongside moves off instead of drifting into it
+    gains = AgentGains(3, {8: 0j, 9: 0j}, {8: 3.0, 9: 3.0})
+    controller = FormationController(gains, ControlParams(distance_gain_mps=0.0))
+    command = controller.step({8: (0.0, 1.1), 9: (0.0, 5.0)}, 0.0)
+    assert command.mode == "separating" and command.velocity_body[1] < 0     # away to port
+
+
+def test_braking_envelope_allows_for_the_surge_models_lag():
+    obs = {7: (2.4, 0.0)}
+    modelled = ControlParams(surge_drag_linear_per_s=0.18, surge_drag_quadratic_per_m=0.29,
+                             speed_time_constant_s=0.5)
+    assert modelled.surge_model and not PARAMS.surge_model
+    assert braking_speed_limit(0.0, obs, modelled) == pytest.approx(math.sqrt(0.25) - 0.25 * 0.5)
+    assert braking_speed_limit(0.0, {7: (1.45, 0.0)}, modelled) == 0.0
+
+
+def _formed_views(design, rotation, offset, headings):
+    shape = design.shape
+    world = shape.positions_m * np.exp(1j * rotation) + offset
+    return {b: body_view(shape, b, world, headings[k]) for k, b in enumerate(shape.ids)}
+
+
+def _to_world(xy, heading):
+    """Body (x fwd, y stbd) -> world NED as a complex east + i north (the plane)."""
+    north = xy[0] * math.cos(heading) - xy[1] * math.sin(heading)
+    east = xy[0] * math.sin(heading) + xy[1] * math.cos(heading)
+    return complex(east, north)
+
+
+def test_every_boat_finds_the_same_cruise_direction_from_its_own_view(design_for):
+    design = design_for("raft-2x3")
+    rng = np.random.default_rng(4)
+    headings = rng.uniform(-math.pi, math.pi, design.shape.n)
+    rotation = 0.7
+    views = _formed_views(design, rotation, 12 - 30j, headings)
+    want = PARAMS.cruise_speed_mps * np.exp(1j * (rotation + math.radians(PARAMS.cruise_direction_deg)))
+    for k, boat in enumerate(design.shape.ids):
+        gains = agent_gains(design, boat)
+        rot, residual, used = shape_orientation(gains, views[boat])
+        assert residual < 1e-9 and used == len(gains.gains)
+        assert _to_world(cruise_velocity(gains, views[boat], PARAMS), headings[k]) == \
+            pytest.approx(want, abs=1e-9)
+    assert shape_orientation(agent_gains(design, 1), {2: views[1][2]}) is None     # one neighbour: no fit
+
+
+def test_cruise_fades_out_while_the_view_does_not_fit_the_shape(design_for):
+    design = design_for("x-5")
+    gains = agent_gains(design, 3)
+    views = _formed_views(design, 0.0, 0j, [0.0] * 5)[3]
+    speeds = []
+    for shift in (0.0, 0.3, 0.65, 1.0, 3.0):
+        # neighbour 1 moved off its place: the fit's rms residual grows
+        bent = {**views, 1: (views[1][0] + 2 * shift, views[1][1])}
+        speeds.append(math.hypot(*cruise_velocity(gains, bent, PARAMS)))
+    assert speeds[0] == pytest.approx(PARAMS.cruise_speed_mps)
+    assert speeds == sorted(speeds, reverse=True) and speeds[-1] == 0.0
+    assert 0.0 < speeds[2] < PARAMS.cruise_speed_mps
+    assert cruise_velocity(gains, views, ControlParams(cruise_speed_mps=0.0)) == (0.0, 0.0)
+
+
+def test_cruising_boats_tilt_for_corrections_and_go_bow_first(design_for):
+    design = design_for("raft-2x3")
+    views = _formed_views(design, 0.0, 0j, [0.0] * 6)          # all bows north, formed
+    boat = 2
+    off = dict(views[boat])
+    # boat 2 sits 0.3 m east of its place: its neighbours appear 0.3 m to port
+    off = {j: (x, y - 0.3) for j, (x, y) in off.items()}
+    full = FormationController(agent_gains(design, boat), ControlParams(heading_correction_weight=1.0))
+    tilt = FormationController(agent_gains(design, boat), PARAMS)
+    a, b = full.step(off, 0.0, 0.0), tilt.step(off, 0.0, 0.0)
+    assert a.mode == b.mode == "formation"
+    assert a.velocity_body == pytest.approx(b.velocity_body)   # same demand...
+    assert a.heading_rel_rad < b.heading_rel_rad < 0            # ... a gentler turn to port
+    assert b.speed_mps == pytest.approx(b.velocity_body[0])     # surge takes it all along the bow
+    # the cruise points astern (bows south): the boat turns round rather than back the voyage
+    south = {j: (-x, -y) for j, (x, y) in views[boat].items()}
+    c = FormationController(agent_gains(design, boat), PARAMS)
+    command = c.step(south, 0.0, math.pi)
+    assert not c.reversing and abs(command.heading_rel_rad) > 3.0
+    still = FormationController(agent_gains(design, boat), ControlParams(cruise_speed_mps=0.0))
+    nudged = {j: (x - 0.2, y) for j, (x, y) in south.items()}  # wants to go 0.2 m astern, slowly
+    still.step(nudged, 0.0, math.pi)
+    assert still.reversing
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_integral_push_lives_in_the_compass_frame(design_for, seed):
+    """Two boats that see the same thing but whose compasses differ by phi make the
+    same commands; their pushes differ by exactly phi."""
+    design = design_for("x-5")
+    rng = np.random.default_rng(seed)
+    params = ControlParams(cruise_speed_mps=0.0)
+    views = _formed_views(design, 0.3, 0j, [0.0] * 5)[3]
+    obs = {j: (x + 0.15, y - 0.1) for j, (x, y) in views.items()}   # a steady offset
+    heading, phi = rng.uniform(-3, 3), rng.uniform(-3, 3)
+    a = FormationController(agent_gains(design, 3), params)
+    b = FormationController(agent_gains(design, 3), params)
+    for k in range(50):
+        ca, cb = a.step(obs, 0.1 * k, heading), b.step(obs, 0.1 * k, heading + phi)
+        assert ca.velocity_body == pytest.approx(cb.velocity_body, abs=1e-12)
+        assert ca.mode == cb.mode
+    assert abs(a.integral_push_compass) > 0.0
+    assert b.integral_push_compass == pytest.approx(a.integral_push_compass * np.exp(1j * phi))
+    # ... against the plane's counter-clockwise sense: the compass turns clockwise
+    assert body_to_compass((1.0, 0.0), 0.5) == pytest.approx(complex(math.cos(0.5), math.sin(0.5)))
+
+
+def test_integral_action_removes_the_error_a_steady_drift_leaves(design_for):
+    """The centre of the X, holonomic, pushed by a steady 5 cm/s drift, neighbours at
+    their places: proportional alone it settles off its place by drift / stiffness;
+    with the integral it comes back. Without a heading there is no integral."""
+    design = design_for("x-5")
+    shape = design.shape
+    centre = shape.index_of(3)
+
+    def settle(params, heading):
+        controller = FormationController(agent_gains(design, 3), params)
+        p = complex(shape.positions_m[centre])
+        for k in range(3000):
+            world = shape.positions_m.copy()
+            world[centre] = p
+            obs = body_view(shape, 3, world, 0.0)
+            v = controller.step(obs, 0.1 * k, heading).velocity_body
+            p += 0.1 * (_to_world(v, 0.0) + 0.05)          # drift 5 cm/s east
+        return abs(p - shape.positions_m[centre]), controller
+
+    base = dict(cruise_speed_mps=0.0, deadband_mps=0.0)
+    proportional, _ = settle(ControlParams(integral_gain_per_s=0.0, **base), 0.0)
+    integral, controller = settle(ControlParams(**base), 0.0)
+    no_heading, idle = settle(ControlParams(**base), None)
+    assert proportional > 0.02 and integral < 0.1 * proportional
+    assert no_heading == pytest.approx(proportional, rel=1e-6) and idle.integral_push_compass == 0
+    assert abs(controller.integral_push_compass) == pytest.approx(0.05, rel=0.05)   # it learnt the drift
+    capped, c = settle(ControlParams(integral_limit_mps=0.02, **base), 0.0)
+    assert abs(c.integral_push_compass) == pytest.approx(0.02)
+
+
+def test_whole_law_stays_rotation_equivariant_while_cruising(design_for):
+    """Formed (cruise on), with a stranger close by and a compass heading: turning the
+    boat's frame by phi turns every output by phi."""
+    design = design_for("raft-2x3")
+    views = _formed_views(design, -0.4, 3 + 1j, [0.0] * 6)
+    for phi in (0.3, -2.0, 3.0):
+        obs = {j: (x + 0.1, y) for j, (x, y) in views[5].items()}
+        obs[99] = (0.2, 1.5)
+        a = FormationController(agent_gains(design, 5), PARAMS)
+        b = FormationController(agent_gains(design, 5), PARAMS)
+        for k in range(5):
+            ca = a.step(obs, 0.1 * k, 1.0)
+            cb = b.step({j: rotate(v, -phi) for j, v in obs.items()}, 0.1 * k, 1.0 + phi)
+            assert ca.mode == cb.mode
+            assert rotate(cb.velocity_body, phi) == pytest.approx(ca.velocity_body, abs=1e-9)

@@ -151,3 +151,58 @@ def test_own_state_surge_is_velocity_along_the_bow():
     s = _state(heading=math.radians(90), vn=0.3, ve=1.5)
     assert s.surge_over_ground_mps == pytest.approx(1.5)
     assert s.speed_over_ground_mps == pytest.approx(math.hypot(0.3, 1.5))
+
+
+# ---------------------------------------------------------------- the surge model
+
+from onboard.control.speed import SurgeModel  # noqa: E402
+
+BAY_C1, BAY_C2 = 4.0 / 22.0, 6.4 / 22.0       # hil_sim/boats/bay.yaml: X_u, X_uu over m - X_udot
+
+
+def test_surge_model_drag_and_its_inverse():
+    m = SurgeModel(BAY_C1, BAY_C2, 0.5, 1.5)
+    for v in (-2.0, -0.3, 0.0, 0.05, 1.0, 2.5):
+        assert m.speed_for_drag(m.drag(v)) == pytest.approx(v, abs=1e-12)
+        assert math.copysign(1, m.drag(v)) == math.copysign(1, v) or v == 0
+    linear = SurgeModel(0.2, 0.0, 0.5, 1.5)
+    assert linear.speed_for_drag(0.1) == pytest.approx(0.5)
+    for bad in ((0.0, 0.0, 0.5, 1.5), (-0.1, 0.2, 0.5, 1.5), (0.1, 0.2, -1.0, 1.5), (0.1, 0.2, 0.5, 0.0)):
+        with pytest.raises(ValueError, match="surge model"):
+            SurgeModel(*bad)
+
+
+def test_surge_model_follows_with_its_time_constant_and_brakes_astern():
+    m = SurgeModel(BAY_C1, BAY_C2, 0.5, 1.5)
+    demands, speeds = [], []
+    for _ in range(10):                                 # 1 s towards 0.5 m/s from rest
+        w = m.demand(0.5, 0.1)
+        m.advance(w, 0.1)
+        demands.append(w)
+        speeds.append(m.speed_mps)
+    assert demands[0] > 1.0                             # a hard start: far above the target
+    assert speeds[4] == pytest.approx(0.5 * (1 - math.exp(-1)), abs=0.05)   # ~63 % after tau
+    assert speeds[-1] == pytest.approx(0.5 * (1 - math.exp(-2)), abs=0.03)   # ~86 % after 2 tau
+    for _ in range(100):
+        m.advance(m.demand(0.5, 0.1), 0.1)
+    assert m.demand(0.5, 0.1) == pytest.approx(0.5, abs=1e-6)   # steady: the map's own point
+    brake = m.demand(0.0, 0.1)
+    assert brake < 0.0                                  # reverse thrust to stop
+    for _ in range(20):
+        m.advance(m.demand(0.0, 0.1), 0.1)
+    assert abs(m.speed_mps) < 0.01                      # stopped within 2 s
+    coast = SurgeModel(BAY_C1, BAY_C2, 0.5, 1.5)
+    coast.reset(0.5)
+    coast.advance(0.0, 2.0)                             # drag alone over the same 2 s
+    assert coast.speed_mps > 0.25
+    limited = SurgeModel(BAY_C1, BAY_C2, 0.0, 0.3)
+    assert limited.demand(2.0, 0.1) == 0.3 and limited.demand(-2.0, 0.1) == -0.3
+
+
+def test_surge_model_integration_is_stable_for_long_steps():
+    m = SurgeModel(BAY_C1, BAY_C2, 0.5, 1.5)
+    m.reset(1.0)
+    m.advance(0.0, 1000.0)
+    assert 0.0 <= m.speed_mps < 1e-6
+    m.advance(0.8, 1000.0)
+    assert m.speed_mps == pytest.approx(0.8, abs=1e-6)

@@ -1,7 +1,8 @@
 """Open-loop throttle of the formation mission (onboard/control/thrust.py and the
 steer_throttle output): a turn in place must not drive the boat ahead, the
-throttle a straight run needs is unchanged, and negative throttle is sent the
-way ArduPilot's MANUAL mode reads it."""
+throttle a straight run needs is unchanged, the heading loop's output is a yaw
+moment (the thrust curve inverted), and negative throttle is sent the way
+ArduPilot's MANUAL mode reads it."""
 from __future__ import annotations
 
 import dataclasses
@@ -10,9 +11,10 @@ import math
 import pytest
 
 from onboard.config import config_from_mapping
-from onboard.control.output import SteerThrottleOutput, rc_command
+from onboard.control.output import SteerThrottleOutput, rc_command, skid_steer_open_loop
 from onboard.control.own_state import AttitudeState
-from onboard.control.thrust import net_thrust, steer_and_throttle, throttle_for_net_thrust
+from onboard.control.thrust import (net_thrust, steer_and_throttle, steering_for_yaw,
+                                    throttle_for_net_thrust, yaw_thrust)
 
 BAY = dict(exponent=2.0, reverse_ratio=19.0 / 25.0)    # hil_sim/boats/bay.yaml: 25 N fwd, 19 N rev
 
@@ -70,3 +72,37 @@ def test_formation_output_uses_only_attitude_and_the_feedforward():
     turning = out.command_open_loop_speed(0.3 + 2.5, 0.0, attitude, 0.1)
     assert turning.steering > 0.9 and turning.throttle < 0.0
     assert turning.steering_pwm_us < 1500              # mirrored for the autopilot (negative throttle)
+
+
+@pytest.mark.parametrize("throttle", [-0.2, 0.0, 0.1, 0.4])
+@pytest.mark.parametrize("demand", [-1.0, -0.3, -0.01, 0.0, 0.02, 0.25, 0.7])
+def test_steering_gives_the_yaw_moment_asked_for(throttle, demand):
+    s = steering_for_yaw(demand, throttle, **BAY)
+    full = yaw_thrust(0.0, 1.0, **BAY)                     # a turn in place at full steering
+    assert abs(s) <= 1.0 - abs(throttle) + 1e-12
+    if abs(yaw_thrust(throttle, 1.0 - abs(throttle), **BAY)) >= abs(demand) * full:
+        assert yaw_thrust(throttle, s, **BAY) == pytest.approx(demand * full, abs=1e-8)
+    else:                                                  # not enough room: as much as fits
+        assert abs(s) == pytest.approx(1.0 - abs(throttle))
+    assert s == 0.0 if demand == 0.0 else math.copysign(1, s) == math.copysign(1, demand)
+
+
+def test_small_turns_in_place_get_the_square_root_of_the_demand():
+    """Thrust ~ command^2: at zero throttle a yaw demand x needs steering sqrt(x), so
+    a 2 % demand is 14 % steering, where linear steering had 0.04 % of the moment."""
+    assert steering_for_yaw(0.02, 0.0, **BAY) == pytest.approx(math.sqrt(0.02))
+    assert yaw_thrust(0.0, 0.02, **BAY) / yaw_thrust(0.0, 1.0, **BAY) == pytest.approx(0.0004)
+    # at cruising throttle the differential is ~4 t s already: nearly linear
+    t = 0.4
+    assert steering_for_yaw(0.1, t, **BAY) == pytest.approx(0.1 * yaw_thrust(0, 1, **BAY) / (4 * t), rel=1e-6)
+
+
+@pytest.mark.parametrize("straight", [0.0, 0.05, 0.3, -0.1])
+@pytest.mark.parametrize("demand", [-0.8, -0.1, 0.05, 0.5, 1.0])
+def test_open_loop_pair_keeps_the_net_thrust_and_the_yaw(straight, demand):
+    s, t = skid_steer_open_loop(demand, straight, **BAY)
+    assert abs(s) + abs(t) <= 1.0 + 1e-12
+    assert net_thrust(t, s, **BAY) == pytest.approx(net_thrust(straight, 0.0, **BAY), abs=1e-6)
+    full = yaw_thrust(0.0, 1.0, **BAY)
+    if abs(demand) <= 0.5:                                 # fits beside the throttle
+        assert yaw_thrust(t, s, **BAY) == pytest.approx(demand * full, rel=2e-3, abs=1e-4)

@@ -1,0 +1,53 @@
+"""The swarm end to end: boat processes that see their neighbours only as
+body-frame positions (sensor fidelity) form the paper's shapes in wind and
+current, over real UDP/TCP, with no GPS use, no common heading and no messages
+between boats."""
+import json
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from hil_sim.scenario import resolve_scenario_path
+
+
+def run_swarm(scenario, out, port_base, *extra):
+    result = subprocess.run(
+        [sys.executable, "-m", "onboard.cli", "swarm", str(scenario), "--out", str(out), "--speed", "max",
+         "--port-base", str(port_base), *extra],
+        capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert "Traceback" not in result.stderr
+    return json.loads((out / "metrics.json").read_text())
+
+
+def assert_converged(metrics):
+    assert metrics["converged"] is True, metrics
+    assert metrics["e_f_final_m"] < 0.1
+    assert metrics["e_t_s"] is not None and metrics["e_t_s"] > 0
+    assert metrics["collisions"] == 0
+    assert metrics["min_separation_m"] > 0
+
+
+@pytest.mark.parametrize("shape,port_base", [("raft-2x3", 19550), ("x-5", 19650)])
+def test_shape_forms_from_random_starts(tmp_path, shape, port_base):
+    metrics = run_swarm(shape, tmp_path, port_base)
+    assert metrics["shape"] == shape and metrics["ended_by"] == "converged"
+    assert_converged(metrics)
+    for picture in ("formation_error.png", "formation_snapshots.png", "track.png"):
+        assert (tmp_path / picture).stat().st_size > 10_000
+
+
+def test_no_gps_rotated_compasses_and_a_shifted_world_change_nothing(tmp_path):
+    """The controller never reads a world position or another boat's state:
+    the same swarm converges with GPS off on every boat, every boat's heading
+    reference rotated by its own random angle, and the world frame moved."""
+    scenario = yaml.safe_load(resolve_scenario_path("raft-2x3").read_text())
+    scenario["fleet"]["gps"] = False
+    scenario["fleet"]["compass_offsets"] = "random"
+    scenario["world_offset_ned_m"] = [5210.0, -3870.0]
+    path = tmp_path / "raft-2x3-blind.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    metrics = run_swarm(path, tmp_path / "run", 19750)
+    assert_converged(metrics)

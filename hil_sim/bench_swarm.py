@@ -42,19 +42,20 @@ def run_size(boats: int, scenario: str, out_dir: Path, duration_s: float, port_b
         "step_latency_p50_ms": timing.get("step_latency_p50_ms"),
         "step_latency_p99_ms": timing.get("step_latency_p99_ms"),
         "cpu_per_boat_pct": metrics.get("cpu_per_boat_pct"),
+        "sim_cpu_pct": timing.get("sim_cpu_pct"),
         "lockstep_timeouts": metrics.get("lockstep_timeouts"),
         "run_wall_s": round(time.monotonic() - started, 1),
     }
 
 
 def _table(rows: list[dict]) -> str:
-    head = f"{'boats':>5} {'scenario':<10} {'RTF':>7} {'step p50 ms':>11} {'step p99 ms':>11} {'CPU/boat %':>10}"
+    head = f"{'boats':>5} {'scenario':<10} {'RTF':>7} {'step p50 ms':>11} {'step p99 ms':>11} {'CPU/boat %':>10} {'sim CPU %':>9}"
     lines = [head, "-" * len(head)]
     for r in rows:
         fmt = lambda v, spec: format(v, spec) if v is not None else "-"   # noqa: E731
         lines.append(f"{r['boats']:>5} {r['scenario']:<10} {fmt(r['rtf'], '7.1f')} "
                      f"{fmt(r['step_latency_p50_ms'], '11.2f')} {fmt(r['step_latency_p99_ms'], '11.2f')} "
-                     f"{fmt(r['cpu_per_boat_pct'], '10.1f')}")
+                     f"{fmt(r['cpu_per_boat_pct'], '10.1f')} {fmt(r.get('sim_cpu_pct'), '9.1f')}")
     lines.append(f"(the paper's six-boat Gazebo run: RTF {PAPER_RTF})")
     return "\n".join(lines)
 

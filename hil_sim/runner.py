@@ -70,6 +70,7 @@ class RunSummary:
     ended_by: str            # "duration", "mission_complete", "converged", "station_held", "stopped", "startup_timeout"
     step_latency_p50_ms: float | None = None
     step_latency_p99_ms: float | None = None
+    sim_cpu_pct: float | None = None      # the simulator process's CPU over the scenario's wall time
 
 
 class SimRunner:
@@ -98,6 +99,7 @@ class SimRunner:
         self.stop_requested = False
         self.scenario_wall_start: float | None = None
         self.boats: list[SimBoat] = []
+        self._autopilot_fds: list[int] = []
         self.relative_sensor: RelativeSensor | None = None
         self._shape = None
         self._converged_steps = 0
@@ -106,10 +108,12 @@ class SimRunner:
         # wall time at which the current boundary's telemetry left, and how long
         # each boat then took to answer (decode, estimate, control, send)
         self._boundary_sent_wall: float | None = None
+        self._cpu_start_s: float | None = None
         self.step_latencies_ms: list[float] = []
         try:
             for index, spec in enumerate(scenario.boats):
                 self.boats.append(self._make_boat(spec, port_base, index))
+            self._autopilot_fds = [b.autopilot.fileno() for b in self.boats]
             fidelity = scenario.sensing.get("fidelity", "none")
             if fidelity == "sensor":
                 self._start_sensing(port_base)
@@ -185,9 +189,13 @@ class SimRunner:
         then the telemetry that is due at the new instant."""
         dt_s = self.scenario.physics_dt_s
         now_s = self.sim_time_s
+        # One poll for every boat's link: most substeps nobody has sent anything,
+        # and a failed read per boat per substep cost more than the autopilot loop.
+        readable = set(select.select(self._autopilot_fds, [], [], 0.0)[0]) if self._autopilot_fds else ()
         for boat in self.boats:
             self._apply_link_outage(boat)
-            boat.autopilot.handle_incoming(now_s)
+            if boat.autopilot.fileno() in readable:
+                boat.autopilot.handle_incoming(now_s)
             pwm_us = boat.autopilot.update(now_s, dt_s, self._autopilot_view(boat))
             boat.thruster_commands = [
                 pwm_to_command(pwm_us[ch - 1], *rng) if pwm_us[ch - 1] > 0 else 0.0
@@ -393,6 +401,7 @@ class SimRunner:
         if self.log:
             self.log.event("scenario_start", 0.0, startup_wall_s=round(startup_wall_s, 3))
         wall_start = self.scenario_wall_start = time.monotonic()
+        self._cpu_start_s = time.process_time()
         self._emit_instant()
         self._boundary_sent_wall = time.monotonic()
         step_index = 0
@@ -433,12 +442,15 @@ class SimRunner:
     def _summary(self, sim_time_s: float, wall_time_s: float, ended_by: str,
                  startup_wall_s: float = 0.0) -> RunSummary:
         latencies = self.step_latencies_ms
+        cpu_s = None if self._cpu_start_s is None else time.process_time() - self._cpu_start_s
         return RunSummary(sim_time_s=sim_time_s, wall_time_s=wall_time_s,
                           rtf=sim_time_s / wall_time_s if wall_time_s > 0 else 0.0,
                           startup_wall_s=startup_wall_s, lockstep_timeouts=self.lockstep_timeouts,
                           ended_by=ended_by,
                           step_latency_p50_ms=float(np.percentile(latencies, 50)) if latencies else None,
-                          step_latency_p99_ms=float(np.percentile(latencies, 99)) if latencies else None)
+                          step_latency_p99_ms=float(np.percentile(latencies, 99)) if latencies else None,
+                          sim_cpu_pct=(100.0 * cpu_s / wall_time_s) if cpu_s is not None and wall_time_s > 0
+                          else None)
 
     def close(self) -> None:
         for boat in self.boats:

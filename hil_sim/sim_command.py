@@ -89,6 +89,7 @@ def sim_command(args: argparse.Namespace) -> int:
         # lockstep only: boundary telemetry out -> each boat's command in (wall ms)
         "step_latency_p50_ms": None if summary.step_latency_p50_ms is None else round(summary.step_latency_p50_ms, 3),
         "step_latency_p99_ms": None if summary.step_latency_p99_ms is None else round(summary.step_latency_p99_ms, 3),
+        "sim_cpu_pct": None if summary.sim_cpu_pct is None else round(summary.sim_cpu_pct, 1),
     }
     if log:
         log.event("end", summary.sim_time_s, **result)

@@ -398,6 +398,9 @@ class BoatProcess:
             # One datagram per tick (the reader's bundle, or the settle timer's).
             self.client.send_command(cmd, self.latest_ap_ms or 0)
             self.client.after_tick(now_s)
+            # Out now, not when the reader's bundle closes: the tick's log line is
+            # then written while the simulator (or the autopilot) already has it.
+            self.conn.flush_bundle()
         except Exception as exc:
             self.error("sending command", exc)
 

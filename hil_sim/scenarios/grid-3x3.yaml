@@ -26,6 +26,10 @@ sensing:
   fidelity: sensor           # neighbour records straight from truth (hil_sim/sensing)
 boat_config:
   output_mode: steer_throttle
+  # The formation tick runs at 10 Hz on ATTITUDE alone (no GPS): streams at 10 Hz
+  # give it every sample it uses, and halve the telemetry each boat parses.
+  autopilot:
+    stream_rate_hz: 10
   # The bay's calibration (python -m tests.formation.calibrate_bay; checked by
   # tests/formation/test_bay_calibration.py): without GPS the formation mission's
   # speed is open loop, so the feed-forward map IS the speed. Steady straight runs

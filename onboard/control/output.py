@@ -19,7 +19,7 @@ from onboard.control.heading import HeadingController
 from onboard.control.own_state import AttitudeState, OwnState
 from onboard.control.pid import clamp
 from onboard.control.speed import SpeedController
-from onboard.control.thrust import steer_and_throttle, steering_for_yaw
+from onboard.control.thrust import net_thrust, pair_for_net_and_yaw, steer_and_throttle, yaw_thrust
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,24 +70,21 @@ def rc_command(steering: float, throttle: float, rc: RcOutputConfig) -> RcOverri
 
 def skid_steer_open_loop(yaw_demand: float, straight_throttle: float, exponent: float,
                          reverse_ratio: float) -> tuple[float, float]:
-    """(steering, throttle) for a skid-steered boat from the heading loop's output, read
-    as a yaw-moment demand (onboard/control/thrust.py steering_for_yaw), and the map's
-    straight-running throttle, whose net thrust is kept (steer_and_throttle). The two
-    depend on each other (the differential thrust of a steering depends on the
-    throttle beside it), so the pair is refined until the steering moves by less than
-    1e-6 (a PWM step is 2.5e-3); a few passes do it."""
-    throttle = straight_throttle
-    steering = 0.0
-    for _ in range(_PAIR_PASSES):
-        previous = steering
-        steering = steering_for_yaw(yaw_demand, throttle, exponent, reverse_ratio)
-        steering, throttle = steer_and_throttle(straight_throttle, steering, exponent, reverse_ratio)
-        if abs(steering - previous) < 1e-6:
-            break
-    return steering, throttle
+    """(steering, throttle) for a skid-steered boat from the heading loop's output read
+    as a yaw-moment demand in [-1, 1] (1: the moment of full steering at zero throttle,
+    a turn in place), keeping the net thrust of the map's straight-running throttle.
 
-
-_PAIR_PASSES = 12
+    Why a moment. A propeller's thrust grows with the square of its command, so at
+    zero throttle the turning moment of a steering s is (1 + r) s^2: a heading loop
+    that outputs steering linearly in its error has almost no gain for small errors
+    (on the bay a 20 deg correction in place took 3.3 s to 90 %, a 90 deg one 2.6 s).
+    Asking for the moment and inverting the thrust curves (thrust linearisation, as
+    ArduPilot's MOT_THST_EXPO does for the throttle) makes the loop's output what the
+    Nomoto model it is tuned on assumes. At a cruising throttle t the differential of
+    a steering s is about 4 t s, so there the gain changes by (1 + r) / (4 t)."""
+    net = net_thrust(clamp(straight_throttle, -1.0, 1.0), 0.0, exponent, reverse_ratio)
+    yaw = clamp(yaw_demand, -1.0, 1.0) * yaw_thrust(0.0, 1.0, exponent, reverse_ratio)
+    return pair_for_net_and_yaw(net, yaw, exponent, reverse_ratio)
 
 
 class SteerThrottleOutput:

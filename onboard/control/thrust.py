@@ -20,7 +20,7 @@ Model (per thruster, command c in [-1, 1], in units of one thruster's full
 forward thrust): g(c) = c^e for c >= 0, -r |c|^e for c < 0 (e = thrust_exponent,
 r = reverse_thrust_ratio). The net surge force of (throttle t, steering s) is
 F(t, s) = g(t + s) + g(t - s). For a wanted speed the map gives t_ff (straight
-running); we pick the t with F(t, s) = F(t_ff, 0), found by bisection (F grows
+running); we pick the t with F(t, s) = F(t_ff, 0), found by false position (F grows
 with t), keeping |t| <= 1 - |s| so the mixer never rescales. When that leaves
 no room (full steering needs some reverse throttle to cancel its net thrust),
 the steering is reduced to the largest value that leaves room
@@ -31,23 +31,41 @@ from __future__ import annotations
 
 from onboard.control.pid import clamp
 
-_BISECTION_STEPS = 32          # 2^-32 of the interval: far below PWM resolution (1/400)
-_STEERING_SCALE_STEPS = 16     # 2^-16 of the steering: far below PWM resolution too
+_TOLERANCE = 1e-12              # of a command in [-1, 1]: far below PWM resolution (1/400)
+_MAX_STEPS = 100                # a bound only; a crossing takes about eight
 
 
 def _crossing(f, target: float, low: float, high: float) -> float:
-    """Where the increasing function f reaches target in [low, high], by bisection;
-    the nearer end when target lies outside f's range there."""
-    if f(high) <= target:
+    """Where the increasing function f reaches target in [low, high]; the nearer end
+    when target lies outside f's range there.
+
+    The Illinois variant of false position (Dowell and Jarratt 1971): the thrust
+    curves are smooth between their kinks, so it converges superlinearly, in about
+    eight evaluations instead of bisection's 32 for the same 1e-12, and it keeps the
+    root bracketed like bisection. This runs several hundred times per control tick."""
+    f_low, f_high = f(low) - target, f(high) - target
+    if f_high <= 0.0:
         return high
-    if f(low) >= target:
+    if f_low >= 0.0:
         return low
-    for _ in range(_BISECTION_STEPS):
-        mid = 0.5 * (low + high)
-        if f(mid) < target:
-            low = mid
+    side = 0
+    for _ in range(_MAX_STEPS):
+        x = (low * f_high - high * f_low) / (f_high - f_low)
+        fx = f(x) - target
+        if fx == 0.0 or high - low < _TOLERANCE:
+            return x
+        if fx < 0.0:
+            low, f_low = x, fx
+            if side == -1:
+                f_high *= 0.5          # the same end twice: halve the other's weight
+            side = -1
         else:
-            high = mid
+            high, f_high = x, fx
+            if side == 1:
+                f_low *= 0.5
+            side = 1
+        if high - low < _TOLERANCE:
+            break
     return 0.5 * (low + high)
 
 
@@ -85,18 +103,15 @@ def steer_and_throttle(straight_throttle: float, steering: float, exponent: floa
     steering = clamp(steering, -1.0, 1.0)
     straight_throttle = clamp(straight_throttle, -1.0, 1.0)
 
-    def fits(s: float) -> bool:
-        return abs(_unconstrained_throttle(straight_throttle, s, exponent, reverse_ratio)) + abs(s) <= 1.0
+    def overflow(scale: float) -> float:
+        """How far the pair with this share of the steering exceeds |s| + |t| <= 1."""
+        s = scale * steering
+        return abs(_unconstrained_throttle(straight_throttle, s, exponent, reverse_ratio)) + abs(s) - 1.0
 
-    if not fits(steering):
-        low, high = 0.0, 1.0                 # scale of the steering: fits at 0, not at 1
-        for _ in range(_STEERING_SCALE_STEPS):
-            mid = 0.5 * (low + high)
-            if fits(mid * steering):
-                low = mid
-            else:
-                high = mid
-        steering *= low
+    if overflow(1.0) > 0.0:
+        # the share of the steering that just fits: fits at 0 (|t| <= 1), not at 1;
+        # a hair inside the boundary, so the pair never exceeds it
+        steering *= max(0.0, _crossing(overflow, 0.0, 0.0, 1.0) - _TOLERANCE)
     return steering, throttle_for_net_thrust(straight_throttle, steering, exponent, reverse_ratio)
 
 
@@ -114,25 +129,27 @@ def yaw_thrust(throttle: float, steering: float, exponent: float, reverse_ratio:
             - thruster_force(throttle - steering, exponent, reverse_ratio))
 
 
-def steering_for_yaw(yaw_demand: float, throttle: float, exponent: float,
-                     reverse_ratio: float) -> float:
-    """The steering whose differential thrust at this throttle is yaw_demand (in [-1, 1])
-    times the differential of full steering at zero throttle (a turn in place), within
-    |steering| <= 1 - |throttle|.
+def thruster_command(force: float, exponent: float, reverse_ratio: float) -> float:
+    """The command whose thrust_force is `force` (units of full forward thrust), within
+    the thruster's range [-reverse_ratio, 1]: thruster_force inverted."""
+    if force >= 0.0:
+        return min(force, 1.0) ** (1.0 / exponent)
+    return -min(-force / reverse_ratio, 1.0) ** (1.0 / exponent)
 
-    Why. A propeller's thrust grows with the square of its command, so at zero
-    throttle the turning moment of a steering s is (1 + r) s^2: a heading loop that
-    outputs steering linearly in its error has almost no gain for small errors (on
-    the bay a 20 deg correction in place took 3.3 s to 90 %, a 90 deg one 2.6 s).
-    Inverting the thrust curve makes the loop's output a yaw MOMENT, as the Nomoto
-    model it is tuned on assumes (thrust linearisation; ArduPilot's MOT_THST_EXPO
-    does the same for the throttle). At cruising throttle t the differential is
-    about 4 t s, nearly linear already, and this changes little."""
-    yaw_demand = clamp(yaw_demand, -1.0, 1.0)
-    if yaw_demand == 0.0:
-        return 0.0
-    full = yaw_thrust(0.0, 1.0, exponent, reverse_ratio)
-    target = abs(yaw_demand) * full
-    room = max(0.0, 1.0 - abs(throttle))
-    s = _crossing(lambda x: yaw_thrust(throttle, x, exponent, reverse_ratio), target, 0.0, room)
-    return s if yaw_demand > 0 else -s
+
+def pair_for_net_and_yaw(net: float, yaw: float, exponent: float,
+                         reverse_ratio: float) -> tuple[float, float]:
+    """(steering, throttle) whose two thrusters give the surge force `net` (left + right)
+    and the yaw force `yaw` (left - right), in units of one thruster's full forward
+    thrust. Exact, no search: the mixer gives each thruster its own command (left =
+    t + s, right = t - s), so the two forces fix each thruster's thrust, (net + yaw)/2
+    and (net - yaw)/2, and each thrust curve is inverted on its own. When the yaw
+    does not fit beside the net thrust (one thruster would pass its full forward or
+    full reverse), the yaw is cut to the largest that fits and the net is kept, so
+    the turn is slower, not the speed wrong; |s| + |t| <= 1 always."""
+    net = clamp(net, -2.0 * reverse_ratio, 2.0)
+    room = max(0.0, min(2.0 - net, net + 2.0 * reverse_ratio))
+    yaw = clamp(yaw, -room, room)
+    left = thruster_command(0.5 * (net + yaw), exponent, reverse_ratio)
+    right = thruster_command(0.5 * (net - yaw), exponent, reverse_ratio)
+    return 0.5 * (left - right), 0.5 * (left + right)

@@ -118,14 +118,24 @@ class MavlinkConnection:
             yield
         finally:
             parts, self._bundle = self._bundle, None
-            chunk = b""
-            for part in parts:
-                if chunk and len(chunk) + len(part) > _MAX_BUNDLE_BYTES:
-                    self._sendto(chunk)
-                    chunk = b""
-                chunk += part
-            if chunk:
+            self._send_parts(parts)
+
+    def flush_bundle(self) -> None:
+        """Send what the open bundle holds now and keep bundling: a tick's command
+        leaves as soon as it is complete, before the tick's logging."""
+        if self._bundle:
+            parts, self._bundle = self._bundle, []
+            self._send_parts(parts)
+
+    def _send_parts(self, parts: list[bytes]) -> None:
+        chunk = b""
+        for part in parts:
+            if chunk and len(chunk) + len(part) > _MAX_BUNDLE_BYTES:
                 self._sendto(chunk)
+                chunk = b""
+            chunk += part
+        if chunk:
+            self._sendto(chunk)
 
     def write(self, buf: bytes) -> None:
         """Called by pymavlink's MAVLink.send(); never blocks (UDP, non-blocking)."""

@@ -13,8 +13,8 @@ import pytest
 from onboard.config import config_from_mapping
 from onboard.control.output import SteerThrottleOutput, rc_command, skid_steer_open_loop
 from onboard.control.own_state import AttitudeState
-from onboard.control.thrust import (net_thrust, steer_and_throttle, steering_for_yaw,
-                                    throttle_for_net_thrust, yaw_thrust)
+from onboard.control.thrust import (net_thrust, steer_and_throttle, throttle_for_net_thrust,
+                                    thruster_command, thruster_force, yaw_thrust)
 
 BAY = dict(exponent=2.0, reverse_ratio=19.0 / 25.0)    # hil_sim/boats/bay.yaml: 25 N fwd, 19 N rev
 
@@ -74,27 +74,38 @@ def test_formation_output_uses_only_attitude_and_the_feedforward():
     assert turning.steering_pwm_us < 1500              # mirrored for the autopilot (negative throttle)
 
 
-@pytest.mark.parametrize("throttle", [-0.2, 0.0, 0.1, 0.4])
+@pytest.mark.parametrize("straight", [-0.2, 0.0, 0.1, 0.4])
 @pytest.mark.parametrize("demand", [-1.0, -0.3, -0.01, 0.0, 0.02, 0.25, 0.7])
-def test_steering_gives_the_yaw_moment_asked_for(throttle, demand):
-    s = steering_for_yaw(demand, throttle, **BAY)
+def test_steering_gives_the_yaw_moment_asked_for(straight, demand):
+    s, t = skid_steer_open_loop(demand, straight, **BAY)
     full = yaw_thrust(0.0, 1.0, **BAY)                     # a turn in place at full steering
-    assert abs(s) <= 1.0 - abs(throttle) + 1e-12
-    if abs(yaw_thrust(throttle, 1.0 - abs(throttle), **BAY)) >= abs(demand) * full:
-        assert yaw_thrust(throttle, s, **BAY) == pytest.approx(demand * full, abs=1e-8)
-    else:                                                  # not enough room: as much as fits
-        assert abs(s) == pytest.approx(1.0 - abs(throttle))
+    assert abs(s) + abs(t) <= 1.0 + 1e-12
+    assert net_thrust(t, s, **BAY) == pytest.approx(net_thrust(straight, 0.0, **BAY), abs=1e-9)
+    if abs(yaw_thrust(t, s, **BAY)) < abs(demand) * full - 1e-9:
+        # not enough room beside that net thrust: one thruster is at its end
+        assert max(abs(t + s), abs(t - s)) == pytest.approx(1.0)
+    else:
+        assert yaw_thrust(t, s, **BAY) == pytest.approx(demand * full, abs=1e-9)
     assert s == 0.0 if demand == 0.0 else math.copysign(1, s) == math.copysign(1, demand)
 
 
+def test_each_thruster_command_inverts_its_thrust_curve():
+    for force in (-0.76, -0.3, -1e-6, 0.0, 0.2, 1.0):
+        c = thruster_command(force, **BAY)
+        assert thruster_force(c, **BAY) == pytest.approx(force, abs=1e-12)
+    assert thruster_command(5.0, **BAY) == 1.0 and thruster_command(-5.0, **BAY) == -1.0
+
+
 def test_small_turns_in_place_get_the_square_root_of_the_demand():
-    """Thrust ~ command^2: at zero throttle a yaw demand x needs steering sqrt(x), so
-    a 2 % demand is 14 % steering, where linear steering had 0.04 % of the moment."""
-    assert steering_for_yaw(0.02, 0.0, **BAY) == pytest.approx(math.sqrt(0.02))
+    """Thrust ~ command^2: at zero throttle a yaw demand x needs steering of order
+    sqrt(x), so a 2 % demand is about 14 % steering, where linear steering had 0.04 %
+    of the moment."""
+    s, t = skid_steer_open_loop(0.02, 0.0, **BAY)
+    assert 0.1 < s < 0.2 and abs(net_thrust(t, s, **BAY)) < 1e-12
     assert yaw_thrust(0.0, 0.02, **BAY) / yaw_thrust(0.0, 1.0, **BAY) == pytest.approx(0.0004)
     # at cruising throttle the differential is ~4 t s already: nearly linear
-    t = 0.4
-    assert steering_for_yaw(0.1, t, **BAY) == pytest.approx(0.1 * yaw_thrust(0, 1, **BAY) / (4 * t), rel=1e-6)
+    s, t = skid_steer_open_loop(0.1, 0.4, **BAY)
+    assert s == pytest.approx(0.1 * yaw_thrust(0, 1, **BAY) / (4 * 0.4), rel=0.05)
 
 
 @pytest.mark.parametrize("straight", [0.0, 0.05, 0.3, -0.1])

@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml | $(PY)
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/scarab swarm line --out $(OUT) --speed max
+	$(VENV)/bin/scarab swarm raft-2x3 --out $(OUT) --speed max
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -155,7 +155,9 @@ class BoatProcess:
             from onboard.perception.neighbours import HeadingHistory, NeighbourTable, records_from_packet
             from onboard.perception.stream_client import PerceptionStreamClient
             design = formation_design if formation_design is not None else load_formation_design(cfg)
-            self.mission = FormationMission(design, cfg.boat_id, dict(cfg.mission.control_overrides))
+            speed = cfg.control.speed
+            self.mission = FormationMission(design, cfg.boat_id, dict(cfg.mission.control_overrides),
+                                            reverse_thrust=speed.throttle_min < 0.0 and speed.feedforward[0][0] < 0.0)
             self.neighbours = NeighbourTable(own_id=cfg.boat_id)
             self._records_from_packet = records_from_packet
             keep_ms = max(_HEADING_HISTORY_MIN_MS, int(round(4000 * cfg.perception.max_age_s)))

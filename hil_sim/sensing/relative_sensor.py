@@ -27,14 +27,27 @@ class RelativeSensorConfig:
     # a ring of four cameras, each 90 deg wide, sees all around
     cameras: tuple[CameraFov, ...] = (CameraFov(0.0, 90.0), CameraFov(90.0, 90.0),
                                       CameraFov(180.0, 90.0), CameraFov(-90.0, 90.0))
-    range_max_m: float = 40.0
+    # Numbers calibrated against the camera fidelity on the swarm's rig (90 deg
+    # cameras, 0.4 m boat tags, daylight; tests/localisation/sensing_calibration.py,
+    # docs/docking.md "Camera against sensor fidelity"): detection was 100 % to 21 m,
+    # ~75 % at 25 m, ~0 at 30 m; here every neighbour within range_full_detection_m
+    # is detected, and beyond it the chance falls as 1 - ((d - full)/(max - full))^2
+    # (0.80 at 25 m) to 0 at range_max_m.
+    range_max_m: float = 30.0
+    range_full_detection_m: float = 21.0
     range_min_m: float = 0.3
     # range sigma = range_sigma_floor_m + range_sigma_per_m2 * d^2 (AprilTag range
     # error grows with the square of the distance: a tag's pixel size falls as
-    # 1/d and the range error of a planar target goes as d^2 / (f * size))
+    # 1/d and the range error of a planar target goes as d^2 / (f * size)); the
+    # camera path measured ~0.005 + 3e-4 d^2 out to 25 m (2-4 times less within 15 m)
     range_sigma_floor_m: float = 0.005
-    range_sigma_per_m2: float = 4e-4
-    bearing_sigma_rad: float = math.radians(0.15)
+    range_sigma_per_m2: float = 3e-4
+    # bearing sigma = bearing_sigma_rad + bearing_sigma_per_m_rad * d: measured
+    # 0.01-0.1 deg near, 0.2-0.6 deg at 12-25 m (the tag's corners get fewer pixels)
+    bearing_sigma_rad: float = math.radians(0.02)
+    bearing_sigma_per_m_rad: float = math.radians(0.02)
+    # The renderer saw no dropouts in daylight; 5 % stands for what it does not
+    # render (glare, spray, motion blur from roll), on purpose pessimistic.
     dropout_probability: float = 0.05
     latency_s: float = 0.1
     hull_radius_m: float = 0.6          # occluding disc of a neighbouring hull
@@ -96,16 +109,18 @@ class RelativeSensor:
         visible &= in_view
         visible &= ~self._occluded(distance, bearing)
         visible &= self._rng.random((n, n)) >= cfg.dropout_probability
+        visible &= self._rng.random((n, n)) < detection_probability(distance, cfg)
         range_sigma = cfg.range_sigma_floor_m + cfg.range_sigma_per_m2 * distance ** 2
         range_noisy = distance + range_sigma * self._rng.standard_normal((n, n))
-        bearing_noisy = bearing + cfg.bearing_sigma_rad * self._rng.standard_normal((n, n))
+        bearing_sigma = cfg.bearing_sigma_rad + cfg.bearing_sigma_per_m_rad * distance
+        bearing_noisy = bearing + bearing_sigma * self._rng.standard_normal((n, n))
         for i, j in zip(*np.nonzero(visible)):
             r, b = float(range_noisy[i, j]), float(bearing_noisy[i, j])
             records[boat_ids[i]].append(NeighbourRecord(
                 neighbour_id=boat_ids[j], tag_id=boat_tag_id(boat_ids[j]), capture_time_s=time_s,
                 x_fwd_m=r * math.cos(b), y_stbd_m=r * math.sin(b),
                 cov_m2=range_bearing_covariance(float(distance[i, j]), float(bearing[i, j]),
-                                                float(range_sigma[i, j]), cfg.bearing_sigma_rad)))
+                                                float(range_sigma[i, j]), float(bearing_sigma[i, j]))))
         return records
 
     def _occluded(self, distance: np.ndarray, bearing: np.ndarray) -> np.ndarray:
@@ -121,6 +136,16 @@ class RelativeSensor:
         blocks[idx, :, idx] = False          # an observer does not hide things from itself
         blocks[:, idx, idx] = False          # nor does a boat hide itself
         return blocks.any(axis=2)
+
+
+def detection_probability(distance_m: np.ndarray, cfg: RelativeSensorConfig) -> np.ndarray:
+    """Chance that a tag in view and not occluded is detected, by distance: 1 out to
+    range_full_detection_m, then 1 - ((d - full) / (max - full))^2, 0 beyond range_max_m."""
+    full, far = cfg.range_full_detection_m, cfg.range_max_m
+    if far <= full:
+        return (distance_m <= far).astype(float)
+    fraction = np.clip((distance_m - full) / (far - full), 0.0, 1.0)
+    return np.where(distance_m <= far, 1.0 - fraction ** 2, 0.0)
 
 
 def range_bearing_covariance(range_m: float, bearing_rad: float, range_sigma_m: float,

@@ -64,8 +64,8 @@ class SurgeModel:
     that HOLDS that speed in calm water; getting there is left to the hull's drag.
     On a small boat that is slow both ways: the bay (hil_sim/boats/bay.yaml)
     accelerates to a new low speed with a time constant m / (dDrag/du) of about
-    5 s at 0.1 m/s, and, with the throttle cut, drag slows it by less than
-    0.25 m/s^2 below ~0.6 m/s: from 0.5 m/s it coasts 2 m. A formation at 3 m
+    4.2 s at 0.1 m/s (22 kg with added mass over 4 + 2 * 6.4 * 0.1 N s/m), and,
+    with the throttle cut, drag slows it by less than 0.25 m/s^2 below ~0.6 m/s: from 0.5 m/s it coasts 2 m. A formation at 3 m
     spacing needs better. So the boat runs a model of its own surge,
 
         du/dt = f(w) - f(u),   f(v) = c1 v + c2 v |v|   (drag per unit mass),

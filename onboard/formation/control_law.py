@@ -16,11 +16,14 @@ the heading and speed controllers. No world position, no compass, no messages.
    rotation-equivariant per boat, so each boat may use its own frame.
 2. Distance term (scale): the barycentric kernel contains every scaling of the
    shape, including the collapse to a point, so the swarm's size is fixed by
-   sum_j g * atan(|q_ij| - d*_ij) * q_ij / |q_ij| (the authors' public MATLAB code,
-   quadrotor `Sys.m`: eps_ij * atan(d_ij - d*_ij) * (q_j - q_i) with
-   eps_ij = 1/(K d_ij), i.e. g = 1/K times the unit vector). atan bounds it by
-   g*pi/2 per neighbour; it is zero at the desired distances. It is also
-   rotation-equivariant (a scalar times the measured vector).
+   sum_j g e0 atan((|q_ij| - d*_ij) / e0) q_ij / |q_ij| (after the authors' public
+   MATLAB code, quadrotor `Sys.m`: eps_ij * atan(d_ij - d*_ij) * (q_j - q_i) with
+   eps_ij = 1/(K d_ij), i.e. g = 1/K times the unit vector). g
+   (distance_gain_mps) is the slope near d*, in m/s per m; e0
+   (distance_saturation_m) caps the term at g e0 pi/2 per neighbour, so a far
+   neighbour cannot outweigh the barycentric term (uncapped, a swarm could stall
+   in a squashed mirror image of the shape). It is zero at the desired distances
+   and rotation-equivariant (a scalar times the measured vector).
 3. Saturation: |u| <= max_speed_mps (direction kept, Fathian et al. show the law
    is robust to input saturation).
 4. Collision avoidance (Fathian et al., Sec. "collision avoidance"; their code
@@ -51,13 +54,28 @@ the heading and speed controllers. No world position, no compass, no messages.
    avoid_radius_m must be below half the shape's nearest desired distance, or a
    boat cannot pass between two boats already in their places and inner slots
    become unreachable (params_for_shape checks it).
-5. Nonholonomic boat: it moves along its bow, so the command is the direction of
+5. Nonholonomic boat: it moves along its axis, so the command is the direction of
    u relative to the bow (heading_rel_rad, starboard positive like heading) and a
-   speed equal to the component of u along the bow, |u| cos(heading_rel), never
-   negative (no reverse: these hulls steer badly astern and the heading loop turns
-   the bow to u anyway). The velocity the boat then makes is u * cos(theta)
-   e^{-i theta}: Re(d_i) = cos^2(theta) >= 0, the same argument as above. While
-   the bow itself points into a collision cone the speed is 0 (turn first).
+   signed speed equal to the component of u along the bow, |u| cos(heading_rel).
+   The velocity the boat then makes is u * cos(theta) e^{-i theta}: Re(d_i) =
+   cos^2(theta) >= 0, the same argument as above. Stern first: a slow u (at most
+   reverse_speed_mps) more than 90 deg + reverse_hysteresis_rad off the bow is
+   made by backing along it instead of turning round (the heading change then
+   points the stern at u, the speed is negative); the same cos^2 argument holds for
+   the stern. While the leading end points into a collision cone the speed is 0
+   (turn first).
+6. Integral action (integral_gain_per_s): the law's velocity, integrated in the
+   compass frame, pushes against steady relative drift (wind on hulls at
+   different headings), which a proportional law meets only with a steady error.
+   A compass offset is a constant rotation of that frame, so it cancels like the
+   body frame's rotation in 1.
+7. Cruise (cruise_speed_mps): once a boat's own least-squares fit of the shape to
+   its neighbours is good, it adds a common slow velocity along a fixed direction
+   of the shape plane, seen through that fit. A boat that moves can correct a
+   lateral error by a small tilt of its course; one at rest must turn for it. The
+   formation then travels at about cruise_speed_mps; e_f is translation-invariant.
+8. Separation: a boat seen inside avoid_radius_m adds a push away from it
+   ("separating" when that is all the boat does).
 
 Loose start (optional, per shape; grid-5x5 uses it): from random starts a big
 swarm is first tangled (boats on the wrong side of each other), so the
@@ -242,8 +260,8 @@ def agent_gains(design: GainDesign, boat_id: int) -> AgentGains:
 @dataclass(frozen=True)
 class FormationCommand:
     heading_rel_rad: float     # turn this much from the current heading (starboard +)
-    speed_mps: float           # >= 0, along the bow
-    mode: str = "formation"    # formation | join | deflected | blocked | escape | hold | no_neighbours
+    speed_mps: float           # along the bow; < 0: stern first
+    mode: str = "formation"    # formation | join | deflected | blocked | escape | separating | hold | no_neighbours
     velocity_body: tuple[float, float] = (0.0, 0.0)   # desired (x_fwd, y_stbd) m/s after avoidance
 
 

@@ -64,10 +64,18 @@ class FormationMission:
     REQUIRED_TELEMETRY = REQUIRED_TELEMETRY
 
     def __init__(self, design: GainDesign, boat_id: int,
-                 control_overrides: Mapping[str, float] | None = None):
+                 control_overrides: Mapping[str, float] | None = None, reverse_thrust: bool = True):
+        """reverse_thrust: whether the speed map can make reverse thrust (a negative
+        throttle_min and reverse points). Without it the boat never backs and the
+        surge model never counts on braking: a negative speed would only cut the
+        throttle, and the model would believe in a deceleration that is not there."""
         self.boat_id = boat_id
         self.shape_name = design.shape.name
-        self.params: ControlParams = params_for_shape(design.shape, **dict(control_overrides or {}))
+        overrides = dict(control_overrides or {})
+        if not reverse_thrust:
+            overrides["reverse_speed_mps"] = 0.0
+        self.reverse_thrust = reverse_thrust
+        self.params: ControlParams = params_for_shape(design.shape, **overrides)
         self.gains = agent_gains(design, boat_id)
         self.controller = FormationController(gains=self.gains, params=self.params)
         self.last: FormationCommand | None = None
@@ -96,6 +104,8 @@ class FormationMission:
         dt = 0.1 if self._last_step_s is None else max(now_s - self._last_step_s, 1e-3)
         self._last_step_s = now_s
         demand = self.surge.demand(target_mps, dt) if active else 0.0
+        if not self.reverse_thrust:
+            demand = max(demand, 0.0)
         self._last_demand_mps = demand
         return demand
 

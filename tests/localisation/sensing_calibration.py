@@ -30,7 +30,7 @@ from hil_sim.camera.renderer import CameraEffects, CameraRenderer
 from hil_sim.camera.rig_config import camera_rig_spec
 from hil_sim.camera.scene import boat_object, body_pose
 from hil_sim.scenario import ALL_ROUND_CAMERAS
-from hil_sim.sensing.relative_sensor import RelativeSensorConfig
+from hil_sim.sensing.relative_sensor import RelativeSensorConfig, detection_probability
 from hil_sim.truth import VehicleTruth
 from onboard.perception.frame import Frame
 from onboard.perception.pose import Attitude
@@ -86,7 +86,8 @@ def measure_cell(range_m: float, off_axis_deg: float, trials: int, seed: int = 0
         "bearing_err_rms_deg": round(float(np.sqrt(np.mean(np.square(bearing_err)))), 4) if bearing_err else None,
         "record_sd_m_median": round(float(np.median(predicted_sd)), 4) if predicted_sd else None,
         "model_range_sd_m": round(model.range_sigma_floor_m + model.range_sigma_per_m2 * body_range ** 2, 4),
-        "model_bearing_sd_deg": round(math.degrees(model.bearing_sigma_rad), 3),
+        "model_bearing_sd_deg": round(math.degrees(model.bearing_sigma_rad + model.bearing_sigma_per_m_rad * body_range), 3),
+        "model_detection": round(float(detection_probability(np.array(body_range), model)), 3),
     }
 
 

@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 
 from hil_sim.sensing.relative_sensor import (CameraFov, RelativeSensor, RelativeSensorConfig,
-                                             SensingConfigError, range_bearing_covariance,
+                                             SensingConfigError, detection_probability,
+                                             range_bearing_covariance,
                                              relative_sensor_config_from_mapping)
 
 EXACT = dict(range_sigma_floor_m=0.0, range_sigma_per_m2=0.0, bearing_sigma_rad=0.0,
-             dropout_probability=0.0)
+             bearing_sigma_per_m_rad=0.0, dropout_probability=0.0)
 
 
 def observe(config, north, east, heading, seed=0):
@@ -43,12 +44,29 @@ def test_nearer_boat_occludes_the_one_behind_it():
 
 def test_noise_grows_with_range_and_is_seeded():
     config = RelativeSensorConfig(dropout_probability=0.0)
-    near = [observe(config, [0, 5], [0, 0], [0, 0], seed=s)[1][0].x_fwd_m - 5 for s in range(300)]
-    far = [observe(config, [0, 30], [0, 0], [0, 0], seed=s)[1][0].x_fwd_m - 30 for s in range(300)]
-    assert np.std(far) > 10 * np.std(near)
-    assert np.std(far) == pytest.approx(0.005 + 4e-4 * 900, rel=0.2)
-    assert observe(config, [0, 30], [0, 0], [0, 0], seed=3)[1][0] == \
-        observe(config, [0, 30], [0, 0], [0, 0], seed=3)[1][0]
+    near = [observe(config, [0, 5], [0, 0], [0, 0], seed=s)[1][0] for s in range(300)]
+    far = [observe(config, [0, 20], [0, 0], [0, 0], seed=s)[1][0] for s in range(300)]
+    assert np.std([r.x_fwd_m for r in far]) > 5 * np.std([r.x_fwd_m for r in near])
+    assert np.std([r.x_fwd_m for r in far]) == pytest.approx(0.005 + 3e-4 * 400, rel=0.2)
+    # bearing: 0.02 deg + 0.02 deg per metre, so 0.42 deg across the line of sight at 20 m
+    assert np.std([r.y_stbd_m for r in far]) == pytest.approx(20 * math.radians(0.42), rel=0.2)
+    assert observe(config, [0, 20], [0, 0], [0, 0], seed=3)[1][0] == \
+        observe(config, [0, 20], [0, 0], [0, 0], seed=3)[1][0]
+
+
+def test_detection_falls_off_beyond_the_full_detection_range():
+    """Calibrated on the camera path: all detected to 21 m, ~75 % at 25 m, none at 30."""
+    config = RelativeSensorConfig(**{**EXACT, "range_max_m": 30.0, "range_full_detection_m": 21.0})
+    sensor = RelativeSensor(config, 2)
+
+    def rate(distance):
+        return sum(len(sensor.observe(0, [1, 2], np.array([0.0, distance]), np.zeros(2), np.zeros(2))[1])
+                   for _ in range(1000)) / 1000
+
+    assert rate(20.0) == 1.0
+    assert rate(25.0) == pytest.approx(1 - (4 / 9) ** 2, abs=0.05)
+    assert rate(30.5) == 0.0
+    assert detection_probability(np.array([0.0, 21.0, 30.0, 31.0]), config).tolist() == [1.0, 1.0, 0.0, 0.0]
 
 
 def test_dropouts_happen_at_the_configured_rate():

@@ -96,8 +96,8 @@ class MissionClient(AutopilotClient):
         self.required_telemetry = required_telemetry
         self.extra_streams_hz = dict(extra_streams_hz or {})
 
-    def has_required_telemetry(self) -> bool:
-        return all(kind in self.seen_types for kind in self.required_telemetry)
+    def steering_telemetry(self) -> tuple[str, ...]:
+        return self.required_telemetry
 
     def request_streams(self) -> None:
         super().request_streams()

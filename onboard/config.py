@@ -45,7 +45,8 @@ class AutopilotConfig:
     system_id: int                # the autopilot's MAVLink system id (= boat id by convention)
     component_id: int             # the autopilot's component id (1 = MAV_COMP_ID_AUTOPILOT1)
     heartbeat_timeout_s: float    # wall seconds without HEARTBEAT -> link lost
-    stream_rate_hz: float         # rate asked for ATTITUDE, LOCAL_POSITION_NED, ...
+    stream_rate_hz: float         # rate asked for the telemetry the mission reads (ATTITUDE, ...)
+    monitor_rate_hz: float        # rate asked for the other streams (logged, not used to steer)
     manage_mode: bool             # set MANUAL/GUIDED ourselves
     auto_arm: bool                # arm ourselves once in the wanted mode
     retry_initial_s: float        # first retry delay for mode/arm/stream requests
@@ -399,6 +400,7 @@ def _autopilot(root: _Section, boat_id: int) -> AutopilotConfig:
         component_id=s.integer("component_id", 1, ge=0, le=255),
         heartbeat_timeout_s=s.number("heartbeat_timeout_s", 3.0, gt=0),
         stream_rate_hz=s.number("stream_rate_hz", 20.0, gt=0, le=200),
+        monitor_rate_hz=s.number("monitor_rate_hz", 2.0, gt=0, le=200),
         manage_mode=s.boolean("manage_mode", True),
         auto_arm=s.boolean("auto_arm", True),
         retry_initial_s=retry_initial,

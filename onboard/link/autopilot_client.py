@@ -37,7 +37,8 @@ ROVER_MODES = {
 }
 WANTED_MODE = {"steer_throttle": mavlink2.ROVER_MODE_MANUAL, "guided": mavlink2.ROVER_MODE_GUIDED}
 
-# Streams the boat asks for, at config autopilot.stream_rate_hz (SYSTEM_TIME at 1 Hz).
+# Streams the boat asks for: those its control tick reads at autopilot.stream_rate_hz,
+# the others at autopilot.monitor_rate_hz (SYSTEM_TIME and SYS_STATUS at 1 Hz).
 STREAMS = (
     mavlink2.MAVLINK_MSG_ID_ATTITUDE,
     mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
@@ -323,7 +324,7 @@ class AutopilotClient:
                           f"{now - self.last_heartbeat_wall:.1f} s)", timeout_s=timeout)
             elif self._streams_requested_wall is not None and not self.has_required_telemetry():
                 if now - self._streams_requested_wall > _STREAM_CHECK_S:
-                    missing = [t for t in ("ATTITUDE", "LOCAL_POSITION_NED") if t not in self.seen_types]
+                    missing = [t for t in self.steering_telemetry() if t not in self.seen_types]
                     self._legacy_streams = self._legacy_streams or self._stream_attempts >= 1
                     self.emit("streams_missing", f"no {', '.join(missing)} from the autopilot yet; "
                               "asking again" + (" (also with REQUEST_DATA_STREAM)" if self._legacy_streams else ""),
@@ -340,8 +341,12 @@ class AutopilotClient:
         if not ticking and now - self._last_heartbeat_sent_wall >= _WALL_HEARTBEAT_S:
             self.send_heartbeat()
 
+    def steering_telemetry(self) -> tuple[str, ...]:
+        """The messages the control tick reads (asked for at stream_rate_hz)."""
+        return ("ATTITUDE", "LOCAL_POSITION_NED")
+
     def has_required_telemetry(self) -> bool:
-        return "ATTITUDE" in self.seen_types and "LOCAL_POSITION_NED" in self.seen_types
+        return all(kind in self.seen_types for kind in self.steering_telemetry())
 
     # ------------------------------------------------------------------ sending
     def _command_long(self, command: int, *params: float) -> None:
@@ -359,9 +364,14 @@ class AutopilotClient:
     def request_streams(self) -> None:
         self._streams_requested_wall = self.wall()
         self._stream_attempts += 1
-        interval_us = int(round(1e6 / self.ap.stream_rate_hz))
+        fast = set(self.steering_telemetry())
         for msg_id in STREAMS:
-            self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+            # What the control tick reads at the stream rate; the rest (logged, watched)
+            # at the monitor rate: on a 10 Hz formation tick that is one message a tick
+            # to parse instead of five.
+            rate_hz = (self.ap.stream_rate_hz if mavlink2.mavlink_map[msg_id].msgname in fast
+                       else min(self.ap.monitor_rate_hz, self.ap.stream_rate_hz))
+            self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, int(round(1e6 / rate_hz)))
         for msg_id in SLOW_STREAMS:
             self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1_000_000)
         if self._legacy_streams:

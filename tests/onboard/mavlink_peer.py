@@ -57,6 +57,7 @@ class Peer:
         self.throttle = 0.0
         self.cmd_vel = (0.0, 0.0)
         self.counts: dict[str, int] = {}
+        self.intervals_us: dict[int, int] = {}      # SET_MESSAGE_INTERVAL asked, by message id
         self.commands = 0
         self.first_companion_hb = None
         self.start_wall = time.monotonic()
@@ -147,6 +148,7 @@ class Peer:
             log(event="armed", armed=self.armed)
             self.ack(c, 0)
         elif c == mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL:
+            self.intervals_us[int(msg.param1)] = int(msg.param2)
             self.ack(c, 0)
         else:
             self.ack(c, mavlink2.MAV_RESULT_UNSUPPORTED)
@@ -239,6 +241,7 @@ class Peer:
 
     def summary(self):
         return dict(counts=self.counts, commands=self.commands, t_ms=self.t_ms, mode=self.mode,
+                    intervals_us={str(k): v for k, v in self.intervals_us.items()},
                     armed=self.armed, north_m=self.n, east_m=self.e, companion=self.first_companion_hb)
 
 

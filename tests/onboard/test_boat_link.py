@@ -139,3 +139,21 @@ def test_autopilot_reboot_keeps_time_monotonic_and_retakes_control(tmp_path):
     times = [r["t_s"] for r in log if r["type"] == "tick"]
     assert times == sorted(times) and len(set(times)) == len(times)
     assert max(times) > 9
+
+
+def test_streams_the_tick_reads_come_fast_and_the_rest_at_the_monitor_rate(tmp_path):
+    """A waypoint boat steers on ATTITUDE and LOCAL_POSITION_NED: those at
+    stream_rate_hz (20), the logged-only streams at monitor_rate_hz (2), SYSTEM_TIME
+    and SYS_STATUS at 1 Hz."""
+    port = free_udp_port()
+    peer = start_peer(port)
+    boat = start_boat(write_config(tmp_path, port))
+    try:
+        boat.wait_for("in control", 10)
+    finally:
+        boat.stop()
+        peer.stop()
+    asked = {int(k): v for k, v in peer_summary(peer)["intervals_us"].items()}
+    assert asked == {30: 50_000, 32: 50_000,                    # ATTITUDE, LOCAL_POSITION_NED
+                     33: 500_000, 27: 500_000, 36: 500_000,     # GLOBAL_POSITION_INT, RAW_IMU, SERVO_OUTPUT_RAW
+                     2: 1_000_000, 1: 1_000_000}                # SYSTEM_TIME, SYS_STATUS

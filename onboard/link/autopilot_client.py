@@ -367,8 +367,8 @@ class AutopilotClient:
         fast = set(self.steering_telemetry())
         for msg_id in STREAMS:
             # What the control tick reads at the stream rate; the rest (logged, watched)
-            # at the monitor rate: on a 10 Hz formation tick that is one message a tick
-            # to parse instead of five.
+            # at the monitor rate: on a 10 Hz formation tick that is under two messages
+            # a tick to parse instead of five.
             rate_hz = (self.ap.stream_rate_hz if mavlink2.mavlink_map[msg_id].msgname in fast
                        else min(self.ap.monitor_rate_hz, self.ap.stream_rate_hz))
             self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, int(round(1e6 / rate_hz)))

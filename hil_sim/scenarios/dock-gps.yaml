@@ -55,6 +55,15 @@ boat_config:
     type: dock
     standoff_cube_m: [5.0, 0.0]   # 5 m out in front of tag 0's face
     hold_s: 60.0
+  # The EKF told the receiver it has: the emulator's GPS (SIM_GPS_NOISE, EMU_GPS_DRIFT in
+  # firmware_params/sitl-bay.parm) is 0.3 m white noise with no slow drift, where
+  # the EKF's default GPS model is an M8-class receiver (1.3 m slow + 0.7 m white).
+  # A crew sets these to their receiver's figures the same way.
+  estimation:
+    ekf:
+      gps:
+        position_sigma_m: 0.3
+        bias_sigma_m: 0.05
 end:
   when: station_held
   radius_m: 1.0

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -60,6 +60,25 @@ class FixNoiseModel:
     compass_sd_rad: float = math.radians(1.0)
     min_position_sd_m: float = 0.01
     min_heading_sd_rad: float = math.radians(0.1)
+    # Systematic errors: what corner NOISE does not cover, because it does not
+    # average out over consecutive fixes (it changes slowly with the view).
+    # corner_bias_px: a detected quad sits about this much outside the true edge
+    #   on small tags (docs/perception.md, "Camera path against the sensor
+    #   fidelity": ~0.2 px on 10 px boat tags; ~0.07 px on the cube's 27 px tags at
+    #   25 m in the tag bench): the tag looks 2 bias / side bigger, so the range
+    #   reads short by that fraction, along the line of sight;
+    # pose_heading_bias_per_m_rad: a pose fix's heading from the tags' rotation is
+    #   biased by about this much per metre of range (a far tag's rotation comes from
+    #   ever fewer pixels), which moves the fix across the line of sight by range x
+    #   bias: 2.5e-4 fits 0.03, 0.07, 0.15, 0.25 m across at 12, 17, 22, 27 m
+    #   (docs/docking.md, "Fused error by range");
+    # systematic_inflation: how many consecutive fixes share one systematic error
+    #   (about 2 s at 8.5 fixes a second): the filter would otherwise average them
+    #   as independent and trust them that many times too much (covariance
+    #   inflation for time-correlated measurement errors). 0 turns the term off.
+    corner_bias_px: float = 0.1
+    pose_heading_bias_per_m_rad: float = 2.5e-4
+    systematic_inflation: float = 16.0
 
 
 @dataclass(frozen=True)
@@ -226,9 +245,26 @@ class CubeLocaliser:
         cov_ne = J @ cov_in @ J.T + np.eye(2) * self.noise.min_position_sd_m ** 2
         return _Candidate("bearing", float(y[0]), float(y[1]), None, cov_ne, None)
 
+    def systematic_cov_ne(self, method: str, range_m: float, side_px: float,
+                          bearing_rad: float) -> np.ndarray:
+        """The fix's systematic error as a covariance (north, east), already inflated
+        by systematic_inflation: range reading short along the line of sight (the
+        corner bias over the biggest tag's side in pixels), and for pose fixes the
+        heading bias across it."""
+        n = self.noise
+        if n.systematic_inflation <= 0.0 or side_px <= 0.0:
+            return np.zeros((2, 2))
+        along = range_m * 2.0 * n.corner_bias_px / side_px
+        across = range_m * math.tan(n.pose_heading_bias_per_m_rad * range_m) if method == "pose" else 0.0
+        u = np.array([math.cos(bearing_rad), math.sin(bearing_rad)])    # towards the cube, NE
+        v = np.array([-u[1], u[0]])
+        return n.systematic_inflation * (along ** 2 * np.outer(u, u) + across ** 2 * np.outer(v, v))
+
     def _fix(self, c: _Candidate, obs: BoxObservation, camera: CameraInfo, time_ms: int, range_m: float) -> CubeFix:
         d = self.T_world_cube.t[:2] - np.array([c.north_m, c.east_m])
         bearing = math.atan2(d[1], d[0])
+        side_px = max((det.side_px for det in obs.detections), default=0.0)
+        c = replace(c, cov_ne=c.cov_ne + self.systematic_cov_ne(c.method, range_m, side_px, bearing))
         p_cube = self.T_world_cube.inverse().apply(np.array([c.north_m, c.east_m, 0.0]))
         cube_heading = None if c.heading_rad is None else wrap_pi(c.heading_rad - self.placement.yaw_rad)
         return CubeFix(time_ms, camera.name, c.method, c.north_m, c.east_m, c.heading_rad, c.cov_ne,

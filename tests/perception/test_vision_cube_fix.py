@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from hil_sim.camera.renderer import CameraEffects
 from onboard.perception.cube import CubeFix, CubeLocaliser, ExponentialFixSmoother
@@ -91,3 +92,24 @@ def test_smoother_averages_headings_across_the_seam():
     s.add(_fake_fix(0, 0.0, 0.0, math.pi - 0.05))
     out = s.add(_fake_fix(0, 0.0, 0.0, -math.pi + 0.05))
     assert abs(abs(out.heading_rad) - math.pi) < 1e-6
+
+
+def test_systematic_error_grows_with_range_and_is_inflated():
+    """The part of a fix's error that consecutive fixes share: the range reading
+    short (corner bias over the tag's side in pixels) along the line of sight, the
+    tags' heading bias across it for pose fixes only; inflated so the filter does
+    not average it away."""
+    from onboard.perception.cube import FixNoiseModel
+    loc = CubeLocaliser(CubePlacement())
+    noise = loc.noise
+    north = loc.systematic_cov_ne("bearing", 40.0, 10.0, 0.0)      # cube due north of the boat
+    along = 40.0 * 2 * noise.corner_bias_px / 10.0
+    assert north[0, 0] == pytest.approx(noise.systematic_inflation * along ** 2)
+    assert north[1, 1] == pytest.approx(0.0, abs=1e-12) and north[0, 1] == pytest.approx(0.0, abs=1e-12)
+    pose = loc.systematic_cov_ne("pose", 20.0, 20.0, math.pi / 2)   # cube due east: across is north
+    across = 20.0 * math.tan(noise.pose_heading_bias_per_m_rad * 20.0)
+    assert pose[0, 0] == pytest.approx(noise.systematic_inflation * across ** 2)
+    near = loc.systematic_cov_ne("pose", 3.0, 120.0, 0.0)
+    assert np.trace(near) < 1e-3 < np.trace(pose) < np.trace(north)
+    off = CubeLocaliser(CubePlacement(), noise=FixNoiseModel(systematic_inflation=0.0))
+    assert not off.systematic_cov_ne("bearing", 40.0, 10.0, 0.0).any()

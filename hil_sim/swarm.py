@@ -67,6 +67,16 @@ def _python_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "onboard.cli", *args]
 
 
+def _scenario_started(sim_log: Path) -> bool:
+    """Whether the simulator has logged its scenario start (every boat attached):
+    it is among the log's first lines."""
+    try:
+        with sim_log.open("rb") as f:
+            return b'"event":"scenario_start"' in f.read(65536)
+    except OSError:
+        return False
+
+
 def _cpu_seconds(pid: int) -> float | None:
     """User + system CPU time of a live process (Linux /proc); None elsewhere."""
     try:
@@ -151,6 +161,7 @@ def swarm_command(args: argparse.Namespace) -> int:
     sim = subprocess.Popen(_python_command(*sim_args), env=env, start_new_session=True)
     boats: list[tuple[int, subprocess.Popen]] = []
     boat_cpu_s: dict[int, float] = {}
+    boat_cpu_at_start: dict[int, float] = {}
     boats_started_wall = last_sample_wall = time.monotonic()
     interrupted = False
     try:
@@ -168,6 +179,10 @@ def swarm_command(args: argparse.Namespace) -> int:
                 if cpu is not None:
                     boat_cpu_s[boat_id] = cpu
                     last_sample_wall = time.monotonic()
+            if not boat_cpu_at_start and _scenario_started(out_dir / "sim.jsonl"):
+                # the boats' CPU from here on is their control work, not their start-up
+                boat_cpu_at_start = dict(boat_cpu_s)
+                boats_started_wall = last_sample_wall
             for boat_id, process in boats:
                 if process.poll() is not None and boat_id not in reported_dead:
                     reported_dead.add(boat_id)
@@ -188,8 +203,9 @@ def swarm_command(args: argparse.Namespace) -> int:
         print(f"scarab swarm: the simulator failed (exit code {sim.returncode})", file=sys.stderr)
         return 1
     boats_wall_s = last_sample_wall - boats_started_wall
-    cpu_per_boat_pct = (round(100.0 * sum(boat_cpu_s.values()) / len(boat_cpu_s) / boats_wall_s, 1)
-                        if boat_cpu_s and boats_wall_s > 0 else None)
+    used_s = [cpu - boat_cpu_at_start.get(boat_id, 0.0) for boat_id, cpu in boat_cpu_s.items()]
+    cpu_per_boat_pct = (round(100.0 * sum(used_s) / len(used_s) / boats_wall_s, 1)
+                        if used_s and boats_wall_s > 0 else None)
     from hil_sim.metrics import write_metrics
     try:
         metrics = write_metrics(scenario, out_dir, completed=not interrupted,

@@ -245,9 +245,10 @@ def test_loose_start_schedule(design_for):
     design = design_for("grid-5x5")
     controller = FormationController(agent_gains(design, 13), params_for_shape(design.shape))
     controller.step({}, 10.0)                               # starts the clock
-    assert controller.scale(10.0) == 1.5 and controller.scale(69.0) == 1.5
-    assert controller.scale(10.0 + 60 + 20) == pytest.approx(1.25)
-    assert controller.scale(10.0 + 100.0) == 1.0 and controller.scale(1e6) == 1.0
+    hold, ramp = design.shape.loose_start["hold_s"], design.shape.loose_start["ramp_s"]
+    assert controller.scale(10.0) == 1.5 and controller.scale(10.0 + hold - 1.0) == 1.5
+    assert controller.scale(10.0 + hold + ramp / 2) == pytest.approx(1.25)
+    assert controller.scale(10.0 + hold + ramp) == 1.0 and controller.scale(1e6) == 1.0
 
 
 def test_rebalanced_row_keeps_every_scaled_turned_shape_an_equilibrium(design_for):
@@ -501,3 +502,4 @@ def test_a_boat_without_reverse_thrust_never_backs_or_counts_on_braking(design_f
         assert (mission.params.reverse_speed_mps > 0) is reverse
     assert min(speeds[True]) < 0.0
     assert min(speeds[False]) >= 0.0
+

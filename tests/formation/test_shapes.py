@@ -67,7 +67,7 @@ def test_round_trip_through_dict_keeps_everything():
     assert back.ids == shape.ids
     assert np.allclose(back.coords, shape.coords)
     assert np.array_equal(back.adjacency, shape.adjacency)
-    assert back.loose_start == shape.loose_start == {"scale": 1.5, "hold_s": 60.0, "ramp_s": 40.0}
+    assert back.loose_start == shape.loose_start == {"scale": 1.5, "hold_s": 200.0, "ramp_s": 80.0}
 
 
 GOOD = """

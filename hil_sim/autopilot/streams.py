@@ -72,6 +72,7 @@ class StreamScheduler:
         self.next_due_s: dict[int, float] = {}
         self.stream_rate_hz: dict[str, float] = {}
         self.interval_s[HEARTBEAT] = 1.0
+        self._earliest_due_s = -math.inf     # no stream due before this: due() returns at once
         for name in STREAM_GROUPS:
             self.set_stream_rate(name, params.get(f"SR0_{name}"), now_s=0.0)
 
@@ -94,6 +95,7 @@ class StreamScheduler:
         self.interval_s[msg_id] = interval_s
         if interval_s is not None:
             self.next_due_s[msg_id] = now_s
+            self._earliest_due_s = min(self._earliest_due_s, now_s)
         else:
             self.next_due_s.pop(msg_id, None)
 
@@ -103,12 +105,18 @@ class StreamScheduler:
         After the first send a stream falls on the multiples of its interval
         (a 20 Hz stream at ..., 0.05, 0.10, 0.15 s), whenever it was requested, so
         every control-step boundary of the lockstep carries fresh telemetry."""
+        # Called for every boat at every 50 Hz substep, and most of them nothing is due.
+        if now_s + 1e-9 < self._earliest_due_s:
+            return []
         out: list[int] = []
+        earliest = math.inf
         for msg_id, interval in self.interval_s.items():
             if interval is None:
                 continue
             nxt = self.next_due_s.get(msg_id, now_s)
             if now_s + 1e-9 >= nxt:
                 out.append(msg_id)
-                self.next_due_s[msg_id] = (math.floor(now_s / interval + 1e-6) + 1) * interval
+                nxt = self.next_due_s[msg_id] = (math.floor(now_s / interval + 1e-6) + 1) * interval
+            earliest = min(earliest, nxt)
+        self._earliest_due_s = earliest
         return out

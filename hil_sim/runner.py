@@ -192,9 +192,9 @@ class SimRunner:
         # One poll for every boat's link: most substeps nobody has sent anything,
         # and a failed read per boat per substep cost more than the autopilot loop.
         readable = set(select.select(self._autopilot_fds, [], [], 0.0)[0]) if self._autopilot_fds else ()
-        for boat in self.boats:
+        for boat, fd in zip(self.boats, self._autopilot_fds):
             self._apply_link_outage(boat)
-            if boat.autopilot.fileno() in readable:
+            if fd in readable:
                 boat.autopilot.handle_incoming(now_s)
             pwm_us = boat.autopilot.update(now_s, dt_s, self._autopilot_view(boat))
             boat.thruster_commands = [

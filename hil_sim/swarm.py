@@ -173,14 +173,16 @@ def swarm_command(args: argparse.Namespace) -> int:
         reported_dead: set[int] = set()
         boats_started_wall = last_sample_wall = time.monotonic()
         while sim.poll() is None:
+            # once the scenario has started, the boats' CPU is their control work,
+            # not their start-up: the baseline is the first sample after that
+            taking_baseline = not boat_cpu_at_start and _scenario_started(out_dir / "sim.jsonl")
             for boat_id, process in boats:
                 # sampled while alive: /proc forgets a process once it is reaped
                 cpu = _cpu_seconds(process.pid) if process.poll() is None else None
                 if cpu is not None:
                     boat_cpu_s[boat_id] = cpu
                     last_sample_wall = time.monotonic()
-            if not boat_cpu_at_start and _scenario_started(out_dir / "sim.jsonl"):
-                # the boats' CPU from here on is their control work, not their start-up
+            if taking_baseline:
                 boat_cpu_at_start = dict(boat_cpu_s)
                 boats_started_wall = last_sample_wall
             for boat_id, process in boats:

@@ -157,7 +157,7 @@ class BoatProcess:
             design = formation_design if formation_design is not None else load_formation_design(cfg)
             speed = cfg.control.speed
             self.mission = FormationMission(design, cfg.boat_id, dict(cfg.mission.control_overrides),
-                                            reverse_thrust=speed.throttle_min < 0.0 and speed.feedforward[0][0] < 0.0)
+                                            reverse_thrust=speed.throttle_min < 0.0 and speed.feedforward[0][1] < 0.0)
             self.neighbours = NeighbourTable(own_id=cfg.boat_id)
             self._records_from_packet = records_from_packet
             keep_ms = max(_HEADING_HISTORY_MIN_MS, int(round(4000 * cfg.perception.max_age_s)))

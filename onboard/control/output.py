@@ -19,7 +19,7 @@ from onboard.control.heading import HeadingController
 from onboard.control.own_state import AttitudeState, OwnState
 from onboard.control.pid import clamp
 from onboard.control.speed import SpeedController
-from onboard.control.thrust import net_thrust, pair_for_net_and_yaw, steer_and_throttle, yaw_thrust
+from onboard.control.thrust import net_thrust, pair_for_net_and_yaw, yaw_thrust
 
 
 @dataclass(frozen=True, slots=True)

@@ -70,8 +70,8 @@ class FixNoiseModel:
     # pose_heading_bias_per_m_rad: a pose fix's heading from the tags' rotation is
     #   biased by about this much per metre of range (a far tag's rotation comes from
     #   ever fewer pixels), which moves the fix across the line of sight by range x
-    #   bias: 2.5e-4 fits 0.03, 0.07, 0.15, 0.25 m across at 12, 17, 22, 27 m
-    #   (docs/docking.md, "Fused error by range");
+    #   bias: 2.5e-4 gives 0.04, 0.07, 0.12, 0.18 m across at 12, 17, 22, 27 m, where
+    #   0.03, 0.07, 0.15, 0.25 m were measured (docs/docking.md, "Measured");
     # systematic_inflation: how many consecutive fixes share one systematic error
     #   (about 2 s at 8.5 fixes a second): the filter would otherwise average them
     #   as independent and trust them that many times too much (covariance

@@ -13,35 +13,36 @@ import pytest
 from onboard.config import config_from_mapping
 from onboard.control.output import SteerThrottleOutput, rc_command, skid_steer_open_loop
 from onboard.control.own_state import AttitudeState
-from onboard.control.thrust import (net_thrust, steer_and_throttle, throttle_for_net_thrust,
-                                    thruster_command, thruster_force, yaw_thrust)
+from onboard.control.thrust import net_thrust, thruster_command, thruster_force, yaw_thrust
 
 BAY = dict(exponent=2.0, reverse_ratio=19.0 / 25.0)    # hil_sim/boats/bay.yaml: 25 N fwd, 19 N rev
 
 
 @pytest.mark.parametrize("straight", [0.0, 0.05, 0.2, 0.45])
-@pytest.mark.parametrize("steering", [-1.0, -0.6, -0.2, 0.0, 0.3, 0.8, 1.0])
-def test_the_net_thrust_of_a_turn_is_the_straight_run_thrust(straight, steering):
-    s, t = steer_and_throttle(straight, steering, **BAY)
+@pytest.mark.parametrize("demand", [-1.0, -0.6, -0.2, 0.0, 0.3, 0.8, 1.0])
+def test_the_net_thrust_of_a_turn_is_the_straight_run_thrust(straight, demand):
+    s, t = skid_steer_open_loop(demand, straight, **BAY)
     assert abs(s) + abs(t) <= 1.0 + 1e-12                # the mixer will not rescale
-    assert math.copysign(1, s) == math.copysign(1, steering) or steering == 0
+    assert math.copysign(1, s) == math.copysign(1, demand) or demand == 0
     assert net_thrust(t, s, **BAY) == pytest.approx(net_thrust(straight, 0.0, **BAY), abs=1e-9)
-    if steering == 0.0:
-        assert (s, t) == (0.0, straight)
+    if demand == 0.0:
+        assert s == 0.0 and t == pytest.approx(straight)
 
 
 def test_a_turn_in_place_needs_a_little_reverse_and_what_uncorrected_would_do():
     # uncorrected, full steering at zero throttle pushes ahead with 25 - 19 = 6 N
     assert net_thrust(0.0, 1.0, **BAY) == pytest.approx(1.0 - 0.76)
-    s, t = steer_and_throttle(0.0, 1.0, **BAY)
-    # t = -s (1 - sqrt r) / (1 + sqrt r) cancels it exactly
+    s, t = skid_steer_open_loop(1.0, 0.0, **BAY)
+    # zero net thrust at full yaw: the ahead thruster at sqrt(r) of full, the astern
+    # one at full astern, so t = -s (1 - sqrt r) / (1 + sqrt r)
     k = (1 - math.sqrt(0.76)) / (1 + math.sqrt(0.76))
-    assert t == pytest.approx(-k * s, rel=1e-6) and s == pytest.approx(1 / (1 + k), abs=2e-5)
+    assert t == pytest.approx(-k * s, rel=1e-9) and s == pytest.approx(1 / (1 + k), rel=1e-9)
 
 
 def test_linear_symmetric_thrusters_need_no_correction():
-    for steering in (0.2, 0.5, 0.7):
-        assert throttle_for_net_thrust(0.25, steering, 1.0, 1.0) == pytest.approx(0.25)
+    for demand in (0.2, 0.5, 0.7):
+        s, t = skid_steer_open_loop(demand, 0.25, 1.0, 1.0)
+        assert t == pytest.approx(0.25) and s == pytest.approx(min(demand, 0.75))
 
 
 def _rc(**rc):

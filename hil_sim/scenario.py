@@ -280,12 +280,21 @@ def _listed_boats(top: "_Reader", path: Path, shared_boat_config: dict[str, Any]
             model=reader.text("model", "bay"),
             start=boat_start,
             gps_enabled=reader.flag("gps", True),
-            params_file=reader.text("params_file", "") or None,
+            params_file=_params_file(reader.text("params_file", ""), path),
             boat_config=deep_merge(shared_boat_config, own_config),
             compass_offset_rad=math.radians(reader.number("compass_offset_deg", 0.0)),
         ))
         reader.finish()
     return boats
+
+
+def _params_file(text: str, scenario_path: Path) -> str | None:
+    """A boat's parameter file: a relative path is the scenario file's neighbour (as
+    a crew copies a scenario and its .parm together), not the working directory's."""
+    if not text:
+        return None
+    given = Path(text).expanduser()
+    return str(given if given.is_absolute() else Path(scenario_path).parent / given)
 
 
 def _fleet_boats(reader: "_Reader", shared_boat_config: dict[str, Any],

@@ -34,7 +34,12 @@ class AutopilotEmulator:
             raise ValueError(f"home lat/lon out of range: {home_lat_deg}, {home_lon_deg}")
         self.boat_id = boat_id
         self.params = ParamTable()
-        self.params.load_file(default_params_path() if params_file is None else params_file)
+        # The packaged SITL parameters first, then the scenario's file over them: a
+        # scenario names only what it changes (a GPS model, a failsafe), as a GCS
+        # loads a partial .parm onto a configured autopilot.
+        self.params.load_file(default_params_path())
+        if params_file is not None:
+            self.params.load_file(params_file)
         # the boat id is the system id; the companion computer (same sysid, compid 191)
         # is the GCS whose RC overrides are accepted, so SYSID_MYGCS follows the boat id
         # unless the params file sets it explicitly

@@ -74,3 +74,21 @@ def test_deep_merge_does_not_modify_inputs():
 
 def test_port_convention():
     assert [autopilot_port(14550, i) for i in (1, 2, 3)] == [14550, 14560, 14570]
+
+
+def test_a_boats_params_file_is_next_to_the_scenario_and_overrides_the_defaults(tmp_path):
+    """A scenario names only the parameters it changes; the rest stay the packaged
+    SITL values, and a relative path is the scenario file's neighbour."""
+    from hil_sim.autopilot import AutopilotEmulator
+    from hil_sim.autopilot.params import ParamTable, default_params_path
+    (tmp_path / "slow-failsafe.parm").write_text("FS_TIMEOUT 7\n")
+    path = write(tmp_path, "name: s\nduration_s: 10\nboats:\n"
+                           "  - id: 1\n    params_file: slow-failsafe.parm\n")
+    spec = load_scenario(path).boats[0]
+    assert spec.params_file == str(tmp_path / "slow-failsafe.parm")
+    defaults = ParamTable()
+    defaults.load_file(default_params_path())
+    with AutopilotEmulator(1, listen_port=0, params_file=spec.params_file) as ap:
+        assert ap.params.get("FS_TIMEOUT") == 7.0
+        assert ap.params.get("SIM_GPS_NOISE") == defaults.get("SIM_GPS_NOISE")
+        assert ap.params.get("SYSID_MYGCS") == 1

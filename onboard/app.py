@@ -453,8 +453,7 @@ class BoatProcess:
             neighbours = self.neighbours.fresh(now_s, cfg.perception.max_age_s,
                                                None if attitude is None else attitude.heading_rad,
                                                self.headings)
-            ready = (self.client.in_control and attitude is not None
-                     and attitude.age_s(now_s) <= cfg.control.stale_after_s)
+            ready = self._steering_ready(attitude, now_s)
             if ready:
                 status = self.mission.step(attitude, neighbours, now_s)
             cmd = self._open_loop_command(ready, status, attitude, dt_s)
@@ -465,6 +464,11 @@ class BoatProcess:
             cmd = self.output.neutral()
         self._send(cmd, now_s)
         self._log_formation_tick(tick_ms, attitude, neighbours, status, cmd, ready)
+
+    def _steering_ready(self, attitude: AttitudeState | None, now_s: float) -> bool:
+        """In control, with an attitude fresh enough to steer on (formation, dock)."""
+        return (self.client.in_control and attitude is not None
+                and attitude.age_s(now_s) <= self.cfg.control.stale_after_s)
 
     def _open_loop_command(self, ready: bool, status, attitude, dt_s: float):
         """The command of a mission that steers to a heading at an open-loop speed
@@ -486,8 +490,7 @@ class BoatProcess:
         est = None
         try:
             est = self.localiser.estimate(now_s)
-            ready = (self.client.in_control and attitude is not None
-                     and attitude.age_s(now_s) <= cfg.control.stale_after_s)
+            ready = self._steering_ready(attitude, now_s)
             if ready:
                 ekf = est.ekf
                 current = None if ekf is None or ekf.current_north_mps is None else (

@@ -15,16 +15,13 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import socket
 
 import numpy as np
 import pytest
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from scripted_autopilot import ScriptedAutopilot as _ScriptedAutopilot, boat_on_loopback
 from hil_sim.camera.renderer import CameraEffects, CameraRenderer
 from hil_sim.camera.scene import body_pose, cube_object
-from onboard.app import BoatProcess, JsonLinesLog
-from onboard.config import config_from_mapping
 from onboard.perception.camera_model import default_camera
 from onboard.perception.frame import Frame, frame_to_packet_parts
 from onboard.perception.tag_layout import CubePlacement
@@ -39,36 +36,14 @@ HEADING = math.atan2(-TRUTH[1], -TRUTH[0]) + 0.1
 CAMERA = default_camera()
 
 
-class ScriptedAutopilot:
+class ScriptedAutopilot(_ScriptedAutopilot):
+    """HEARTBEAT (MANUAL, armed) and ATTITUDE at 20 Hz, the boat holding its heading."""
+
     def __init__(self):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.setblocking(False)
-        self.port = self.sock.getsockname()[1]
-        self.mav = mavlink2.MAVLink(None, srcSystem=BOAT, srcComponent=1)
-        self.parser = mavlink2.MAVLink(None)
-        self.parser.robust_parsing = True
-        self.boat_addr = None
+        super().__init__(BOAT)
 
     def telemetry(self, t_ms: int) -> bytes:
-        hb = mavlink2.MAVLink_heartbeat_message(
-            mavlink2.MAV_TYPE_SURFACE_BOAT, mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA,
-            mavlink2.MAV_MODE_FLAG_SAFETY_ARMED | mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            mavlink2.ROVER_MODE_MANUAL, mavlink2.MAV_STATE_ACTIVE, 3)
-        out = hb.pack(self.mav)
-        for dt in (50, 0):                      # ATTITUDE at 20 Hz
-            out += mavlink2.MAVLink_attitude_message(t_ms - dt, 0.0, 0.0, HEADING, 0.0, 0.0, 0.0).pack(self.mav)
-        return out
-
-    async def receive(self, loop, kind: str, timeout_s: float = 5.0):
-        async def wait():
-            while True:
-                data, addr = await loop.sock_recvfrom(self.sock, 65535)
-                self.boat_addr = addr
-                for msg in self.parser.parse_buffer(data) or []:
-                    if msg.get_type() == kind:
-                        return msg
-        return await asyncio.wait_for(wait(), timeout_s)
+        return self.heartbeat() + self.attitude(t_ms - 50, HEADING) + self.attitude(t_ms, HEADING)
 
 
 def _frame_packet(renderer, rng, capture_ms: int, corrupt: bool = False) -> bytes:
@@ -82,28 +57,19 @@ def _frame_packet(renderer, rng, capture_ms: int, corrupt: bool = False) -> byte
 async def run_boat(tmp_path, steps: int, corrupt_at: int):
     loop = asyncio.get_running_loop()
     autopilot = ScriptedAutopilot()
-    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    server.bind(("127.0.0.1", 0))
-    server.listen(1)
-    server.setblocking(False)
     log_path = tmp_path / "boat.jsonl"
-    cfg = config_from_mapping({
-        "boat_id": BOAT,
-        "autopilot": {"url": f"udpout:127.0.0.1:{autopilot.port}", "manage_mode": False, "auto_arm": False},
-        "perception": {"url": f"tcp:127.0.0.1:{server.getsockname()[1]}"},
-        "mission": {"type": "dock", "standoff_cube_m": [5.0, 0.0],
-                    "cube": {"north_m": 0.0, "east_m": 0.0, "heading_deg": 180.0}},
-        "log": {"path": str(log_path)}}, "test")
-    log = JsonLinesLog(log_path)
-    boat = BoatProcess(cfg, log, loop)
-    task = asyncio.create_task(boat.run())
+
+    def config(autopilot_url, perception_url):
+        return {"boat_id": BOAT,
+                "autopilot": {"url": autopilot_url, "manage_mode": False, "auto_arm": False},
+                "perception": {"url": perception_url},
+                "mission": {"type": "dock", "standoff_cube_m": [5.0, 0.0],
+                            "cube": {"north_m": 0.0, "east_m": 0.0, "heading_deg": 180.0}},
+                "log": {"path": str(log_path)}}
+
     renderer = CameraRenderer(CAMERA, CameraEffects(), seed=4)
     rng = np.random.default_rng(4)
-    conn = None
-    try:
-        conn, _ = await asyncio.wait_for(loop.sock_accept(server), 5.0)
-        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        await autopilot.receive(loop, "HEARTBEAT")
+    async with boat_on_loopback(config, log_path, autopilot) as conn:
         for k in range(steps):
             t_ms = 1000 + 100 * k
             if k > 0:
@@ -111,14 +77,6 @@ async def run_boat(tmp_path, steps: int, corrupt_at: int):
                 conn.sendall(_frame_packet(renderer, rng, t_ms - 100, corrupt=(k == corrupt_at)))
             autopilot.sock.sendto(autopilot.telemetry(t_ms), autopilot.boat_addr)
             await autopilot.receive(loop, "RC_CHANNELS_OVERRIDE")
-    finally:
-        boat.stopping.set()
-        await asyncio.wait_for(task, 10.0)
-        log.close()
-        if conn is not None:
-            conn.close()
-        server.close()
-        autopilot.sock.close()
     records = [json.loads(line) for line in log_path.read_text().splitlines()]
     return [r for r in records if r["type"] == "tick"], records
 

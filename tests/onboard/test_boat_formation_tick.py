@@ -13,14 +13,11 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import socket
 
 import pytest
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from boat_formation_helpers import formation_config, triangle_gains
-from onboard.app import BoatProcess, JsonLinesLog
-from onboard.config import config_from_mapping
+from scripted_autopilot import ScriptedAutopilot as _ScriptedAutopilot, boat_on_loopback
 from onboard.perception.wire import encode_packet
 
 pytestmark = pytest.mark.timeout(60)
@@ -40,60 +37,28 @@ def true_heading(k: int) -> float:
     return math.remainder(0.4 + 0.03 * k, math.tau)
 
 
-class ScriptedAutopilot:
+class ScriptedAutopilot(_ScriptedAutopilot):
     """sysid 2 / compid 1 over UDP: HEARTBEAT (MANUAL, armed) and ATTITUDE only."""
 
     def __init__(self):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.setblocking(False)
-        self.port = self.sock.getsockname()[1]
-        self.mav = mavlink2.MAVLink(None, srcSystem=BOAT, srcComponent=1)
-        self.parser = mavlink2.MAVLink(None)
-        self.parser.robust_parsing = True
-        self.boat_addr = None
+        super().__init__(BOAT)
 
     def telemetry(self, t_ms: int, yaw: float, yaw_rate: float) -> bytes:
-        hb = mavlink2.MAVLink_heartbeat_message(
-            mavlink2.MAV_TYPE_SURFACE_BOAT, mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA,
-            mavlink2.MAV_MODE_FLAG_SAFETY_ARMED | mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            mavlink2.ROVER_MODE_MANUAL, mavlink2.MAV_STATE_ACTIVE, 3)
-        att = mavlink2.MAVLink_attitude_message(t_ms, 0.0, 0.0, yaw, 0.0, 0.0, yaw_rate)
-        return hb.pack(self.mav) + att.pack(self.mav)
-
-    async def receive(self, loop, kind: str, timeout_s: float = 5.0):
-        async def wait():
-            while True:
-                data, addr = await loop.sock_recvfrom(self.sock, 65535)
-                self.boat_addr = addr
-                for msg in self.parser.parse_buffer(data) or []:
-                    if msg.get_type() == kind:
-                        return msg
-        return await asyncio.wait_for(wait(), timeout_s)
+        return self.heartbeat() + self.attitude(t_ms, yaw, yaw_rate)
 
 
 async def run_boat(tmp_path, gains, compass_offset_rad: float, steps: int, silent_from: int | None = None):
     loop = asyncio.get_running_loop()
     autopilot = ScriptedAutopilot()
-    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    server.bind(("127.0.0.1", 0))
-    server.listen(1)
-    server.setblocking(False)
     log_path = tmp_path / f"boat-{compass_offset_rad:+.2f}.jsonl"
-    cfg = config_from_mapping(formation_config(
-        gains, boat_id=BOAT,
-        autopilot={"url": f"udpout:127.0.0.1:{autopilot.port}", "manage_mode": False, "auto_arm": False},
-        perception={"url": f"tcp:127.0.0.1:{server.getsockname()[1]}"},
-        log={"path": str(log_path)}), "test")
-    log = JsonLinesLog(log_path)
-    boat = BoatProcess(cfg, log, loop)
-    task = asyncio.create_task(boat.run())
+
+    def config(autopilot_url, perception_url):
+        return formation_config(gains, boat_id=BOAT,
+                                autopilot={"url": autopilot_url, "manage_mode": False, "auto_arm": False},
+                                perception={"url": perception_url}, log={"path": str(log_path)})
+
     commands = []
-    conn = None
-    try:
-        conn, _ = await asyncio.wait_for(loop.sock_accept(server), 5.0)
-        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        await autopilot.receive(loop, "HEARTBEAT")          # the boat announced itself
+    async with boat_on_loopback(config, log_path, autopilot) as conn:
         for k in range(steps):
             t_ms = 1000 + 100 * k
             if k > 0 and (silent_from is None or k < silent_from):
@@ -109,14 +74,6 @@ async def run_boat(tmp_path, gains, compass_offset_rad: float, steps: int, silen
             autopilot.sock.sendto(autopilot.telemetry(t_ms, yaw, 0.3), autopilot.boat_addr)
             rc = await autopilot.receive(loop, "RC_CHANNELS_OVERRIDE")
             commands.append((rc.chan1_raw, rc.chan3_raw))
-    finally:
-        boat.stopping.set()
-        await asyncio.wait_for(task, 10.0)
-        log.close()
-        if conn is not None:
-            conn.close()
-        server.close()
-        autopilot.sock.close()
     ticks = [json.loads(line) for line in log_path.read_text().splitlines() if '"tick"' in line]
     return commands, ticks
 

@@ -29,12 +29,23 @@ class PerceptionServer:
         self._listener.setblocking(False)
         self._clients: list[tuple[socket.socket, bytearray]] = []
         self.packets_sent = 0
+        self._next_accept_wall = 0.0
 
     @property
     def client_count(self) -> int:
         return len(self._clients)
 
+    # With a client connected, look for another (a boat that reconnected) only
+    # this often: a failed accept per packet was a tenth of the simulator's
+    # socket time in a swarm.
+    ACCEPT_EVERY_S = 0.5
+
     def _accept(self) -> None:
+        if self._clients:
+            now = time.monotonic()
+            if now < self._next_accept_wall:
+                return
+            self._next_accept_wall = now + self.ACCEPT_EVERY_S
         while True:
             try:
                 client, _ = self._listener.accept()

@@ -2,10 +2,10 @@
 
 The simulator owns time. Each control step (scenario.control_period_s, 0.1 s by
 default) is a lockstep boundary: telemetry for that instant goes out, and at
-`--speed max` the loop waits until every attached boat's companion has answered
-(sent a message) or a timeout passes; then the autopilots and the physics run
-the step's substeps (>= 50 Hz). At a real-time factor the loop never waits for
-boats; it sleeps to keep sim time = factor * wall time.
+`--speed max` each attached boat's autopilot and hull run the step's substeps
+(>= 50 Hz) as soon as that boat's companion has answered (sent a control
+command), or after a timeout; see _lockstep_control_step. At a real-time factor
+the loop never waits for boats; it sleeps to keep sim time = factor * wall time.
 
 The emulated autopilots boot at scenario time 0: their time_boot_ms is the
 scenario time, and the boat processes take their clock from it.
@@ -54,6 +54,7 @@ class SimBoat:
     # (deliver_at_s, header, payload) of packets still "in flight" (latency)
     perception_queue: list[tuple[float, dict, bytes]] = field(default_factory=list)
     camera_rig: "CameraRig | None" = None
+    telemetry_sent_wall: float | None = None   # wall time its latest telemetry left
 
     @property
     def boat_id(self) -> int:
@@ -105,9 +106,8 @@ class SimRunner:
         self._converged_steps = 0
         self._cube = None
         self._held_since_s: float | None = None
-        # wall time at which the current boundary's telemetry left, and how long
-        # each boat then took to answer (decode, estimate, control, send)
-        self._boundary_sent_wall: float | None = None
+        # how long each boat took to answer its boundary's telemetry (decode,
+        # estimate, control, send), as the simulator saw it
         self._cpu_start_s: float | None = None
         self.step_latencies_ms: list[float] = []
         try:
@@ -185,29 +185,34 @@ class SimRunner:
     # ------------------------------------------------------------------ step
 
     def _substep(self) -> None:
-        """One autopilot loop per boat at the current instant, one physics step,
-        then the telemetry that is due at the new instant."""
+        """Every boat one substep together, then what leaves the simulator at the
+        new instant: the path for cameras (one scene needs every boat at the same
+        instant) and for a run that is not lockstepped."""
         dt_s = self.scenario.physics_dt_s
         now_s = self.sim_time_s
         # One poll for every boat's link: most substeps nobody has sent anything,
         # and a failed read per boat per substep cost more than the autopilot loop.
         readable = set(select.select(self._autopilot_fds, [], [], 0.0)[0]) if self._autopilot_fds else ()
         for boat, fd in zip(self.boats, self._autopilot_fds):
-            self._apply_link_outage(boat)
-            if fd in readable:
-                boat.autopilot.handle_incoming(now_s)
-            pwm_us = boat.autopilot.update(now_s, dt_s, self._autopilot_view(boat))
-            boat.thruster_commands = [
-                pwm_to_command(pwm_us[ch - 1], *rng) if pwm_us[ch - 1] > 0 else 0.0
-                for ch, rng in zip(boat.servo_channels, boat.servo_ranges)]
-        for boat in self.boats:
-            boat.vessel.step(dt_s, boat.thruster_commands, self.environment, now_s)
+            self._advance_boat(boat, now_s, dt_s, read_link=fd in readable)
         self._physics_steps += 1
         # time from the step count, so control-step boundaries stay exact
         self.sim_time_s = self._physics_steps * dt_s
-        for boat in self.boats:
-            boat.truth = boat.vessel.truth(self.sim_time_s)
         self._emit_instant()
+
+    def _advance_boat(self, boat: SimBoat, now_s: float, dt_s: float, *, read_link: bool) -> None:
+        """One boat's autopilot loop at now_s and its hull's physics step to
+        now_s + dt_s. Nothing here reads another boat: the water is a function of
+        time and place, so boats can be stepped in any order."""
+        self._apply_link_outage(boat, now_s)
+        if read_link:
+            boat.autopilot.handle_incoming(now_s)
+        pwm_us = boat.autopilot.update(now_s, dt_s, self._autopilot_view(boat))
+        boat.thruster_commands = [
+            pwm_to_command(pwm_us[ch - 1], *rng) if pwm_us[ch - 1] > 0 else 0.0
+            for ch, rng in zip(boat.servo_channels, boat.servo_ranges)]
+        boat.vessel.step(dt_s, boat.thruster_commands, self.environment, now_s)
+        boat.truth = boat.vessel.truth(now_s + dt_s)
 
     def _emit_instant(self) -> None:
         """What leaves the simulator at the current instant, perception first so a
@@ -215,9 +220,13 @@ class SimRunner:
         if self._cameras_on:
             self._capture_frames()
         for boat in self.boats:
-            if boat.perception_queue:
-                self._deliver_perception(boat)
-            boat.autopilot.send_due_telemetry(self.sim_time_s, self._autopilot_view(boat))
+            self._emit_boat(boat, self.sim_time_s)
+
+    def _emit_boat(self, boat: SimBoat, now_s: float) -> None:
+        if boat.perception_queue:
+            self._deliver_perception(boat, now_s)
+        boat.autopilot.send_due_telemetry(now_s, self._autopilot_view(boat))
+        boat.telemetry_sent_wall = time.monotonic()
 
     @staticmethod
     def _autopilot_view(boat: SimBoat) -> VehicleTruth:
@@ -245,17 +254,17 @@ class SimRunner:
                       "records": [r.to_wire() for r in records[boat.boat_id]]}
             boat.perception_queue.append((deliver_at, header, b""))
             if self.relative_sensor.config.latency_s <= 0:
-                self._deliver_perception(boat)
+                self._deliver_perception(boat, self.sim_time_s)
 
-    def _deliver_perception(self, boat: SimBoat) -> None:
-        while boat.perception_queue and boat.perception_queue[0][0] <= self.sim_time_s:
+    def _deliver_perception(self, boat: SimBoat, now_s: float) -> None:
+        while boat.perception_queue and boat.perception_queue[0][0] <= now_s:
             _, header, payload = boat.perception_queue.pop(0)
             boat.perception.send(header, payload)
 
-    def _apply_link_outage(self, boat: SimBoat) -> None:
+    def _apply_link_outage(self, boat: SimBoat, now_s: float) -> None:
         windows = self.link_outages.get(boat.boat_id)
         if windows:
-            down = any(start <= self.sim_time_s < end for start, end in windows)
+            down = any(start <= now_s < end for start, end in windows)
             boat.autopilot.set_link_down(down)
 
     @property
@@ -270,39 +279,54 @@ class SimRunner:
 
     # -------------------------------------------------------------- lockstep
 
-    def _wait_for_answers(self) -> None:
-        """Block until every attached boat answered this boundary, or the timeout."""
+    @property
+    def _boats_step_apart(self) -> bool:
+        """Whether, in lockstep, each boat may run its substeps as soon as it has
+        answered rather than after the slowest boat. Nothing couples boats inside
+        a control step except what samples them all at one instant: camera frames
+        (any substep) and neighbour records with no latency. Records sensed at a
+        boundary with latency > 0 are due after it, so a boat that is already at
+        the next boundary has everything it could have had."""
+        if not self.lockstep or self._cameras_on:
+            return False
+        return self.relative_sensor is None or self.relative_sensor.config.latency_s > 0
+
+    def _lockstep_control_step(self, substeps: int) -> None:
+        """One control step in lockstep: wait until every attached boat answered
+        this boundary (or the timeout), and run the step's substeps.
+
+        When boats may step apart, each boat's substeps run the moment it answers
+        and its next boundary's telemetry leaves at once, so the simulator's
+        physics for one boat overlaps the other boats' control work: on two cores
+        the step costs about the larger of the two, not their sum. Every boat
+        still sees the same instants, commands and records as when all step
+        together (the run logs are identical)."""
+        apart = self._boats_step_apart
+        first_step = self._physics_steps
         deadline = time.monotonic() + self.lockstep_timeout_s
         now_s = self.sim_time_s
-        answered: set[int] = set()
-        while True:
-            pending = []
-            for boat in self.boats:
-                if boat.boat_id in answered:
-                    continue
-                count = boat.autopilot.companion_command_count
-                if count > boat.answers_seen:
-                    if self._boundary_sent_wall is not None and boat.attached:
-                        self.step_latencies_ms.append(1000.0 * (time.monotonic() - self._boundary_sent_wall))
-                    if not boat.attached and self.log:
-                        self.log.event("boat_attached", self.sim_time_s, boat=boat.boat_id)
-                    boat.answers_seen = count
-                    boat.attached = True
-                    boat.missed_steps = 0
-                    answered.add(boat.boat_id)
-                elif boat.attached:
-                    pending.append(boat)
-            if not pending:
-                return
+        waiting: list[SimBoat] = []
+        for boat in self.boats:
+            if self._take_answer(boat) or not boat.attached:
+                if apart:
+                    self._advance_boat_through_step(boat, first_step, substeps, read_link=True)
+            else:
+                waiting.append(boat)
+        while waiting:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 break
-            readable, _, _ = select.select([b.autopilot.fileno() for b in pending], [], [], remaining)
-            if readable:
-                for boat in pending:
-                    if boat.autopilot.fileno() in readable:
-                        boat.autopilot.handle_incoming(now_s)
-        for boat in pending:
+            readable, _, _ = select.select([b.autopilot.fileno() for b in waiting], [], [], remaining)
+            still_waiting = []
+            for boat in waiting:
+                if boat.autopilot.fileno() in readable:
+                    boat.autopilot.handle_incoming(now_s)
+                if not self._take_answer(boat):
+                    still_waiting.append(boat)
+                elif apart:
+                    self._advance_boat_through_step(boat, first_step, substeps, read_link=False)
+            waiting = still_waiting
+        for boat in waiting:
             self.lockstep_timeouts += 1
             boat.missed_steps += 1
             if boat.missed_steps >= self.DETACH_AFTER_MISSED_STEPS:
@@ -310,6 +334,39 @@ class SimRunner:
                 if self.log:
                     self.log.event("boat_detached", self.sim_time_s, boat=boat.boat_id,
                                    reason=f"no answer for {boat.missed_steps} control steps")
+            if apart:
+                self._advance_boat_through_step(boat, first_step, substeps, read_link=True)
+        if apart:
+            self._physics_steps = first_step + substeps
+            self.sim_time_s = self._physics_steps * self.scenario.physics_dt_s
+        else:
+            for _ in range(substeps):
+                self._substep()
+
+    def _take_answer(self, boat: SimBoat) -> bool:
+        """True when the boat has sent a command since the last boundary; it is
+        then (again) attached and its answer time is recorded."""
+        count = boat.autopilot.companion_command_count
+        if count <= boat.answers_seen:
+            return False
+        if boat.telemetry_sent_wall is not None and boat.attached:
+            self.step_latencies_ms.append(1000.0 * (time.monotonic() - boat.telemetry_sent_wall))
+        if not boat.attached and self.log:
+            self.log.event("boat_attached", self.sim_time_s, boat=boat.boat_id)
+        boat.answers_seen = count
+        boat.attached = True
+        boat.missed_steps = 0
+        return True
+
+    def _advance_boat_through_step(self, boat: SimBoat, first_step: int, substeps: int,
+                                   *, read_link: bool) -> None:
+        """One boat through a whole control step, sending what is due at each of
+        its instants. Instants come from the step count, as in _substep, so they
+        are the same floats whichever way the boats are stepped."""
+        dt_s = self.scenario.physics_dt_s
+        for j in range(substeps):
+            self._advance_boat(boat, (first_step + j) * dt_s, dt_s, read_link=read_link and j == 0)
+            self._emit_boat(boat, (first_step + j + 1) * dt_s)
 
     def _wait_for_all_boats(self, on_progress: Callable[[str], None] | None) -> bool:
         """Before the scenario starts, hold time at zero until every companion has
@@ -403,7 +460,6 @@ class SimRunner:
         wall_start = self.scenario_wall_start = time.monotonic()
         self._cpu_start_s = time.process_time()
         self._emit_instant()
-        self._boundary_sent_wall = time.monotonic()
         step_index = 0
         total_steps = math.ceil(duration_s / control_period_s - 1e-9)
         ended_by = "duration"
@@ -426,10 +482,10 @@ class SimRunner:
                 break
             self._sense(step_index)
             if self.lockstep:
-                self._wait_for_answers()
-            for _ in range(substeps):
-                self._substep()
-            self._boundary_sent_wall = time.monotonic()
+                self._lockstep_control_step(substeps)
+            else:
+                for _ in range(substeps):
+                    self._substep()
             step_index += 1
             if not self.lockstep:
                 ahead_s = self.sim_time_s / self.speed_factor - (time.monotonic() - wall_start)

@@ -102,6 +102,19 @@ def _stop(process: subprocess.Popen, grace_s: float) -> None:
         process.wait()
 
 
+def _yield_to_simulator(pid: int) -> None:
+    """In lockstep, run a boat process as SCHED_BATCH: its wake-up on telemetry
+    then does not preempt the simulator, which is sending the other boats
+    theirs. On a machine with fewer cores than processes the simulator is the
+    one serial part of every step, and being preempted by each boat it woke
+    cost a tenth of the real-time factor. Only scheduling changes: the lockstep
+    makes the run the same. Unprivileged, and skipped where unsupported."""
+    try:
+        os.sched_setscheduler(pid, os.SCHED_BATCH, os.sched_param(0))
+    except (AttributeError, OSError):
+        pass
+
+
 def _interrupt(signum, _frame):
     raise KeyboardInterrupt
 
@@ -170,6 +183,8 @@ def swarm_command(args: argparse.Namespace) -> int:
             boats.append((spec.boat_id, subprocess.Popen(
                 _python_command("boat", "--config", str(path)), stdout=out_file,
                 stderr=subprocess.STDOUT, env=env, start_new_session=True)))
+            if args.speed is None:
+                _yield_to_simulator(boats[-1][1].pid)
         reported_dead: set[int] = set()
         boats_started_wall = last_sample_wall = time.monotonic()
         while sim.poll() is None:

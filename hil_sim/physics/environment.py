@@ -428,8 +428,9 @@ class _GaussMarkov:
     """First-order Gauss-Markov process x_{k+1} = a x_k + std sqrt(1 - a^2) w_k,
     a = exp(-h/T), on a fixed time grid h, started stationary; linear
     interpolation between grid points. Deterministic in the seed: normals are
-    drawn in fixed blocks, and a query earlier than the cached point replays
-    from the start."""
+    drawn in fixed blocks, and every grid value is kept, so queries may come in
+    any order (boats are stepped one after another through the same interval)
+    and each costs the same."""
 
     _BLOCK = 4096
 
@@ -439,16 +440,10 @@ class _GaussMarkov:
         self.step_s = step_s
         self.a = math.exp(-step_s / time_constant_s)
         self.b = std * math.sqrt(1.0 - self.a * self.a)
-        self._seed = seed
-        self._reset()
-
-    def _reset(self) -> None:
-        self._rng = np.random.Generator(np.random.PCG64(self._seed))
+        self._rng = np.random.Generator(np.random.PCG64(seed))
         self._normals: list[float] = []
         self._pos = 0
-        self._k = 0
-        self._x = self.std * self._normal()
-        self._x_next = self.a * self._x + self.b * self._normal()
+        self._x = [self.std * self._normal()]      # x at grid points 0, 1, 2, ...
 
     def _normal(self) -> float:
         if self._pos >= len(self._normals):
@@ -465,14 +460,11 @@ class _GaussMarkov:
             t_s = 0.0
         pos = t_s / self.step_s
         k = int(pos)
-        if k < self._k:
-            self._reset()
-        while self._k < k:
-            self._x = self._x_next
-            self._x_next = self.a * self._x + self.b * self._normal()
-            self._k += 1
+        x = self._x
+        while len(x) <= k + 1:
+            x.append(self.a * x[-1] + self.b * self._normal())
         frac = pos - k
-        return self._x + frac * (self._x_next - self._x)
+        return x[k] + frac * (x[k + 1] - x[k])
 
 
 def _wrap(angle_rad: float) -> float:

@@ -114,13 +114,17 @@ class RelativeSensor:
         range_noisy = distance + range_sigma * self._rng.standard_normal((n, n))
         bearing_sigma = cfg.bearing_sigma_rad + cfg.bearing_sigma_per_m_rad * distance
         bearing_noisy = bearing + bearing_sigma * self._rng.standard_normal((n, n))
-        for i, j in zip(*np.nonzero(visible)):
-            r, b = float(range_noisy[i, j]), float(bearing_noisy[i, j])
+        # every record's numbers at once; only the records themselves are made one by one
+        obs_i, obs_j = np.nonzero(visible)
+        r, b = range_noisy[obs_i, obs_j], bearing_noisy[obs_i, obs_j]
+        x_fwd, y_stbd = (r * np.cos(b)).tolist(), (r * np.sin(b)).tolist()
+        xx, xy, yy = (c.tolist() for c in range_bearing_covariance(
+            distance[obs_i, obs_j], bearing[obs_i, obs_j], range_sigma[obs_i, obs_j],
+            bearing_sigma[obs_i, obs_j]))
+        for k, (i, j) in enumerate(zip(obs_i.tolist(), obs_j.tolist())):
             records[boat_ids[i]].append(NeighbourRecord(
                 neighbour_id=boat_ids[j], tag_id=boat_tag_id(boat_ids[j]), capture_time_s=time_s,
-                x_fwd_m=r * math.cos(b), y_stbd_m=r * math.sin(b),
-                cov_m2=range_bearing_covariance(float(distance[i, j]), float(bearing[i, j]),
-                                                float(range_sigma[i, j]), float(bearing_sigma[i, j]))))
+                x_fwd_m=x_fwd[k], y_stbd_m=y_stbd[k], cov_m2=(xx[k], xy[k], yy[k])))
         return records
 
     def _occluded(self, distance: np.ndarray, bearing: np.ndarray) -> np.ndarray:
@@ -148,10 +152,10 @@ def detection_probability(distance_m: np.ndarray, cfg: RelativeSensorConfig) -> 
     return np.where(distance_m <= far, 1.0 - fraction ** 2, 0.0)
 
 
-def range_bearing_covariance(range_m: float, bearing_rad: float, range_sigma_m: float,
-                             bearing_sigma_rad: float) -> tuple[float, float, float]:
-    """Body-frame (x, y) covariance of a point measured as range and bearing."""
-    c, s = math.cos(bearing_rad), math.sin(bearing_rad)
+def range_bearing_covariance(range_m, bearing_rad, range_sigma_m, bearing_sigma_rad):
+    """Body-frame (x, y) covariance (xx, xy, yy) of a point measured as range and
+    bearing; floats or numpy arrays of them."""
+    c, s = np.cos(bearing_rad), np.sin(bearing_rad)
     radial = range_sigma_m ** 2
     tangential = (range_m * bearing_sigma_rad) ** 2
     xx = radial * c * c + tangential * s * s

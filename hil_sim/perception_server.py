@@ -55,7 +55,7 @@ class PerceptionServer:
             client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             self._clients.append((client, bytearray()))
 
-    def send(self, header: dict, payload: bytes = b"") -> None:
+    def send(self, header: dict | bytes, payload: bytes = b"") -> None:
         """Queue a packet for every client and push it out. In lockstep the packet
         must be in the boat's socket before the MAVLink telemetry of the same
         instant, so this waits (up to wait_s) for a slow reader to take a large

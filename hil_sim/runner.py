@@ -28,7 +28,8 @@ from hil_sim.physics.hull import load_boat_model
 from hil_sim.run_log import RunLog
 from hil_sim.perception_server import PerceptionServer
 from hil_sim.scenario import BoatSpec, Scenario, autopilot_port
-from hil_sim.sensing.relative_sensor import RelativeSensor, relative_sensor_config_from_mapping
+from hil_sim.sensing.relative_sensor import (RelativeSensor, observations_header_json,
+                                             relative_sensor_config_from_mapping)
 from onboard.perception.wire import perception_port
 from hil_sim.truth import VehicleTruth
 
@@ -52,7 +53,7 @@ class SimBoat:
     thruster_commands: list[float] = field(default_factory=list)
     perception: PerceptionServer | None = None
     # (deliver_at_s, header, payload) of packets still "in flight" (latency)
-    perception_queue: list[tuple[float, dict, bytes]] = field(default_factory=list)
+    perception_queue: list[tuple[float, dict | bytes, bytes]] = field(default_factory=list)
     camera_rig: "CameraRig | None" = None
     telemetry_sent_wall: float | None = None   # wall time its latest telemetry left
 
@@ -250,8 +251,7 @@ class SimRunner:
         records = self.relative_sensor.observe(self.sim_time_s, ids, north, east, heading)
         deliver_at = self.sim_time_s + self.relative_sensor.config.latency_s - 1e-9
         for boat in self.boats:
-            header = {"type": "observations", "time_boot_ms": round(self.sim_time_s * 1000),
-                      "records": [r.to_wire() for r in records[boat.boat_id]]}
+            header = observations_header_json(round(self.sim_time_s * 1000), records[boat.boat_id])
             boat.perception_queue.append((deliver_at, header, b""))
             if self.relative_sensor.config.latency_s <= 0:
                 self._deliver_perception(boat, self.sim_time_s)

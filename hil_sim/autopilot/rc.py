@@ -30,6 +30,10 @@ class RcInput:
         self.ever_updated = [False] * NUM_RC_CHANNELS
         self.has_new_overrides = False
         self.has_had_rc_receiver = False   # no receiver in this emulator
+        # (min, max, trim, dead zone, sign) per channel, read again only when a
+        # parameter changed: the pilot input is read at every loop of every boat
+        self._calibration: list[tuple[int, int, int, int, float]] = []
+        self._calibration_version = -1
 
     # --- overrides (GCS_MAVLINK::handle_rc_channels_override / manual_override)
     def set_override(self, ch_index: int, pwm: int, now_s: float) -> None:
@@ -82,12 +86,14 @@ class RcInput:
         """RC_Channel::pwm_to_angle_dz_trim for channel ch_index (0-based), range +-high."""
         if not self.ever_updated[ch_index]:
             return 0.0
-        n = ch_index + 1
-        rmin = params.get_int(f"RC{n}_MIN")
-        rmax = params.get_int(f"RC{n}_MAX")
-        trim = params.get_int(f"RC{n}_TRIM")
-        dz = params.get_int(f"RC{n}_DZ")
-        rev = -1.0 if params.get_int(f"RC{n}_REVERSED") else 1.0
+        if self._calibration_version != params.version:
+            self._calibration = [
+                (params.get_int(f"RC{n}_MIN"), params.get_int(f"RC{n}_MAX"),
+                 params.get_int(f"RC{n}_TRIM"), params.get_int(f"RC{n}_DZ"),
+                 -1.0 if params.get_int(f"RC{n}_REVERSED") else 1.0)
+                for n in range(1, NUM_RC_CHANNELS + 1)]
+            self._calibration_version = params.version
+        rmin, rmax, trim, dz, rev = self._calibration[ch_index]
         r_in = min(max(self.radio_in[ch_index], rmin), rmax)
         trim_high = trim + dz
         trim_low = trim - dz

@@ -69,6 +69,20 @@ class NeighbourRecord:
                 "cov_m2": [float(f"{c:.3e}") for c in self.cov_m2]}
 
 
+# One record as JSON, written directly: %.4f and %.3e parse back to exactly the
+# floats to_wire() rounds to, at a fraction of json.dumps's cost per record.
+_RECORD_JSON = ('{"neighbour_id":%d,"tag_id":%d,"x_fwd_m":%.4f,"y_stbd_m":%.4f,'
+                '"cov_m2":[%.3e,%.3e,%.3e]}')
+
+
+def observations_header_json(time_boot_ms: int, records: list[NeighbourRecord]) -> bytes:
+    """The header of an `observations` packet (onboard/perception/wire.py) as JSON
+    text: {"type": "observations", "time_boot_ms": ..., "records": [to_wire()...]}."""
+    body = ",".join([_RECORD_JSON % (r.neighbour_id, r.tag_id, r.x_fwd_m, r.y_stbd_m, *r.cov_m2)
+                     for r in records])
+    return f'{{"type":"observations","time_boot_ms":{int(time_boot_ms)},"records":[{body}]}}'.encode()
+
+
 def boat_tag_id(boat_id: int) -> int:
     """The tag id the records name a neighbour by (its bow tag; see docs/sensing.md)."""
     return 10 * boat_id
@@ -104,7 +118,7 @@ class RelativeSensor:
         np.fill_diagonal(visible, False)
         in_view = np.zeros_like(visible)
         for camera in cfg.cameras:
-            off_axis = np.angle(np.exp(1j * (bearing - math.radians(camera.yaw_deg))))
+            off_axis = _wrap_pi(bearing - math.radians(camera.yaw_deg))
             in_view |= np.abs(off_axis) <= math.radians(camera.hfov_deg) / 2
         visible &= in_view
         visible &= ~self._occluded(distance, bearing)
@@ -132,7 +146,7 @@ class RelativeSensor:
         radius = self.config.hull_radius_m
         with np.errstate(divide="ignore", invalid="ignore"):
             half_width = np.arcsin(np.clip(radius / np.maximum(distance, 1e-9), 0.0, 1.0))  # [i, k]
-        separation = np.abs(np.angle(np.exp(1j * (bearing[:, :, None] - bearing[:, None, :]))))  # [i, j, k]
+        separation = np.abs(_wrap_pi(bearing[:, :, None] - bearing[:, None, :]))  # [i, j, k]
         nearer = distance[:, None, :] < distance[:, :, None]                                   # d_ik < d_ij
         blocks = nearer & (separation < half_width[:, None, :])
         n = distance.shape[0]
@@ -140,6 +154,12 @@ class RelativeSensor:
         blocks[idx, :, idx] = False          # an observer does not hide things from itself
         blocks[:, idx, idx] = False          # nor does a boat hide itself
         return blocks.any(axis=2)
+
+
+def _wrap_pi(angle_rad: np.ndarray) -> np.ndarray:
+    """Angles into [-pi, pi): a modulo, not a complex exponential, because the
+    occlusion test wraps n^3 of them at every sensing instant."""
+    return np.mod(angle_rad + math.pi, 2.0 * math.pi) - math.pi
 
 
 def detection_probability(distance_m: np.ndarray, cfg: RelativeSensorConfig) -> np.ndarray:

@@ -54,8 +54,9 @@ def perception_port(autopilot_port: int) -> int:
     return autopilot_port + 1
 
 
-def encode_packet(header: dict[str, Any], payload: bytes = b"") -> bytes:
-    header_bytes = json.dumps(header, separators=(",", ":")).encode("utf-8")
+def encode_packet(header: dict[str, Any] | bytes, payload: bytes = b"") -> bytes:
+    """A packet from its header (a dict, or its JSON text already encoded) and payload."""
+    header_bytes = header if isinstance(header, bytes) else json.dumps(header, separators=(",", ":")).encode("utf-8")
     if len(header_bytes) > MAX_HEADER_BYTES or len(payload) > MAX_PAYLOAD_BYTES:
         raise WireError("packet too large")
     return PACKET_HEADER.pack(len(header_bytes), len(payload)) + header_bytes + payload

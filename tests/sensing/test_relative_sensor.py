@@ -6,6 +6,7 @@ import pytest
 
 from hil_sim.sensing.relative_sensor import (CameraFov, RelativeSensor, RelativeSensorConfig,
                                              SensingConfigError, detection_probability,
+                                             observations_header_json,
                                              range_bearing_covariance,
                                              relative_sensor_config_from_mapping)
 
@@ -82,6 +83,21 @@ def test_covariance_is_radial_along_the_line_of_sight():
     assert (xx, xy, yy) == pytest.approx((0.25, 0.0, 0.01))
     xx, xy, yy = range_bearing_covariance(10.0, math.pi / 4, 0.5, 0.0)
     assert xx == pytest.approx(0.125) and yy == pytest.approx(0.125) and xy == pytest.approx(0.125)
+
+
+def test_the_written_json_header_parses_to_exactly_the_rounded_records():
+    import json
+    rng = np.random.default_rng(4)
+    n = 9
+    records = observe(RelativeSensorConfig(), rng.uniform(0, 25, n), rng.uniform(0, 25, n),
+                      rng.uniform(-3.2, 3.2, n), seed=4)
+    for boat_id, mine in records.items():
+        parsed = json.loads(observations_header_json(1234, mine))
+        assert parsed == {"type": "observations", "time_boot_ms": 1234,
+                          "records": [r.to_wire() for r in mine]}
+    assert sum(len(r) for r in records.values()) > 20      # enough records to mean something
+    assert json.loads(observations_header_json(5, [])) == {"type": "observations", "time_boot_ms": 5,
+                                                           "records": []}
 
 
 def test_single_boat_sees_nothing():

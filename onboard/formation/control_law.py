@@ -131,6 +131,9 @@ class ControlParams:
     gain_per_s: float = 0.5           # k in u = k A q (A normalised: eigenvalues in [-1, -margin])
     distance_gain_mps: float = 0.3    # g: slope of the distance term near d*, m/s per m
     distance_saturation_m: float = 0.5   # e0 in g*e0*atan((|q_ij| - d*_ij)/e0): caps it at g*e0*pi/2
+    # A boat with more neighbours than this in its row has its distance term's slope
+    # scaled by this / neighbours, its cap kept (0: off); see formation_velocity.
+    distance_neighbours_ref: float = 8.0
     max_speed_mps: float = 1.5        # saturation of |u|
     deadband_mps: float = 0.005       # below this |u| the boat holds (no hunting at rest)
     avoid_radius_m: float = 1.4       # keep-out radius around another boat's centre (< spacing/2)
@@ -197,6 +200,7 @@ class ControlParams:
                      "reverse_hysteresis_rad", "integral_gain_per_s", "integral_limit_mps",
                      "integral_zone_mps", "cruise_speed_mps", "cruise_fit_full_m",
                      "cruise_fit_zero_m", "heading_correction_weight", "surge_drag_linear_per_s",
+                     "distance_neighbours_ref",
                      "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -315,15 +319,24 @@ def formation_velocity(gains: AgentGains, observations: Observations, params: Co
     row = dict(gains.gains)
     if params.rebalance_missing and len(seen) < len(row) and gains.desired_offset:
         row = rebalanced_row(row, gains.desired_offset, seen)
+    # The distance term's stiffness on a boat is its slope times about half its number
+    # of neighbours: 16 in a big grid's interior against 3-8 elsewhere. Against the
+    # bay's surge and turn lags that gain made interior boats hunt (speed commands
+    # swinging +-1 m/s about a 0.1 m/s mean in grid-5x5), so above
+    # distance_neighbours_ref neighbours the slope falls as ref / n. The cap
+    # g e0 pi/2, which gathers a scattered swarm, is kept: e0 grows as the slope falls.
+    slope_factor = 1.0
+    if 0 < params.distance_neighbours_ref < len(gains.gains):
+        slope_factor = params.distance_neighbours_ref / len(gains.gains)
+    g = params.distance_gain_mps * slope_factor
+    e0 = params.distance_saturation_m / slope_factor
     u = 0j
     used = 0
     for j, q in seen.items():
         u += params.gain_per_s * row[j] * q
         dist = abs(q)
-        if dist > 1e-9 and params.distance_gain_mps > 0:
-            e0 = params.distance_saturation_m
-            u += (params.distance_gain_mps * e0
-                  * math.atan((dist - scale * gains.desired_distance_m[j]) / e0) * q / dist)
+        if dist > 1e-9 and g > 0:
+            u += g * e0 * math.atan((dist - scale * gains.desired_distance_m[j]) / e0) * q / dist
         used += 1
     speed = abs(u)
     if speed > params.max_speed_mps:

@@ -308,6 +308,21 @@ def test_distance_term_keeps_its_slope_but_is_capped():
     assert authors[0] == pytest.approx(0.3 * math.atan(1.0))
 
 
+def test_a_boat_with_many_neighbours_gets_a_gentler_slope_but_the_same_cap():
+    p = ControlParams(distance_gain_mps=0.3, distance_saturation_m=0.5, distance_neighbours_ref=8.0)
+    cap = 0.3 * 0.5 * math.pi / 2
+    for n_row, slope in ((4, 0.3), (8, 0.3), (16, 0.15)):
+        # distance term only; one neighbour in view (no offsets: nothing to re-balance)
+        gains = AgentGains(1, {j: 0j for j in range(2, 2 + n_row)}, {j: 3.0 for j in range(2, 2 + n_row)})
+        near, _ = formation_velocity(gains, {2: (3.01, 0.0)}, p)
+        assert near[0] == pytest.approx(slope * 0.01, rel=1e-3), n_row
+        far, _ = formation_velocity(gains, {2: (300.0, 0.0)}, p)
+        assert far[0] == pytest.approx(cap, rel=0.01), n_row        # gathering pull unchanged
+    off = ControlParams(distance_neighbours_ref=0.0)
+    gains = AgentGains(1, {j: 0j for j in range(2, 18)}, {j: 3.0 for j in range(2, 18)})
+    assert formation_velocity(gains, {2: (3.01, 0.0)}, off)[0][0] == pytest.approx(0.3 * 0.01, rel=1e-3)
+
+
 def test_the_mirror_image_is_not_held_by_the_distance_term(design_for):
     """Mirrored (rows swapped), squashed to half height, the raft is pushed on through
     the squash by the barycentric term: a capped distance term cannot hold it there

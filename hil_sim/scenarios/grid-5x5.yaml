@@ -4,7 +4,7 @@
 name: grid-5x5
 description: Twenty-five bays form a 5x5 grid.
 seed: 1
-duration_s: 700          # upper bound; the run ends once the formation has held
+duration_s: 900          # upper bound; the run ends once the formation has held
 physics_rate_hz: 50
 control_period_s: 0.1
 environment:

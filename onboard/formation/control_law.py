@@ -169,6 +169,14 @@ class ControlParams:
     cruise_direction_deg: float = 90.0
     cruise_fit_full_m: float = 0.3
     cruise_fit_zero_m: float = 1.0
+    # The cruise and the integral's push move a boat along with whoever it sees. A few
+    # boats that see only each other would move off together, away from the rest of
+    # the swarm: both are full only while this boat sees at least coverage_full of
+    # its row, none at coverage_zero or less (and the integral does not grow there).
+    # A neighbour counts as seen for coverage_window_s, so dropouts do not flicker it.
+    coverage_full: float = 0.75
+    coverage_zero: float = 0.5
+    coverage_window_s: float = 2.0
     # The heading loop aims at cruise + this fraction of the formation's correction (the
     # surge takes all of it): lateral corrections by small tilts, not by turning round.
     heading_correction_weight: float = 0.25
@@ -200,7 +208,7 @@ class ControlParams:
                      "reverse_hysteresis_rad", "integral_gain_per_s", "integral_limit_mps",
                      "integral_zone_mps", "cruise_speed_mps", "cruise_fit_full_m",
                      "cruise_fit_zero_m", "heading_correction_weight", "surge_drag_linear_per_s",
-                     "distance_neighbours_ref",
+                     "distance_neighbours_ref", "coverage_window_s",
                      "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -216,6 +224,9 @@ class ControlParams:
         if self.heading_correction_weight > 1.0:
             raise ValueError("formation control: heading_correction_weight must be in [0, 1], got "
                              f"{self.heading_correction_weight!r}")
+        if not 0.0 <= self.coverage_zero < self.coverage_full <= 1.0:
+            raise ValueError("formation control: need 0 <= coverage_zero < coverage_full <= 1, got "
+                             f"{self.coverage_zero} and {self.coverage_full}")
         if self.cruise_fit_zero_m <= self.cruise_fit_full_m:
             raise ValueError("formation control: cruise_fit_zero_m must exceed cruise_fit_full_m "
                              f"({self.cruise_fit_zero_m} <= {self.cruise_fit_full_m})")
@@ -613,6 +624,7 @@ class FormationController:
     _reversing: bool = False
     _integral: complex = 0j            # compass frame (north' + i east'), m; k_i times it is m/s
     _integral_time_s: float | None = None
+    _row_seen_s: dict = field(default_factory=dict)     # row neighbour id -> last time seen
 
     def scale(self, now_s: float) -> float:
         """Distance scale of the loose start at now_s (1 when it is off or over)."""
@@ -627,6 +639,24 @@ class FormationController:
         if p.loose_ramp_s == 0 or elapsed >= p.loose_ramp_s:
             return 1.0
         return p.loose_scale - (p.loose_scale - 1.0) * elapsed / p.loose_ramp_s
+
+    def _note_row_seen(self, observations: Observations, now_s: float) -> None:
+        for j in self.gains.gains:
+            if j in observations and _finite_pair(observations[j]) is not None:
+                self._row_seen_s[j] = now_s
+
+    def coverage_factor(self, now_s: float) -> float:
+        """How much of the cruise and the integral's push applies: 1 while this boat has
+        seen at least coverage_full of its row within coverage_window_s, 0 at
+        coverage_zero or less, linear between."""
+        p = self.params
+        recent = sum(1 for t in self._row_seen_s.values() if now_s - t <= p.coverage_window_s)
+        coverage = recent / max(1, len(self.gains.gains))
+        if coverage >= p.coverage_full:
+            return 1.0
+        if coverage <= p.coverage_zero:
+            return 0.0
+        return (coverage - p.coverage_zero) / (p.coverage_full - p.coverage_zero)
 
     def escape_wait_s(self) -> float:
         return self.params.gridlock_wait_s + self.params.gridlock_stagger_s * (self.gains.boat_id % 10)
@@ -692,6 +722,7 @@ class FormationController:
         if self._started_s is None:
             self._started_s = now_s
         law, used = formation_velocity(self.gains, observations, p, self.scale(now_s))
+        self._note_row_seen(observations, now_s)
         observations = self._with_recent(observations, now_s)
         cruise = (0.0, 0.0)
         if used == 0:
@@ -703,13 +734,16 @@ class FormationController:
             mode = "join"
         else:
             mode = "formation"
+            common = self.coverage_factor(now_s)
             push = self._push(heading_rad)
-            cruise = cruise_velocity(self.gains, observations, p)
-            velocity = (law[0] + push[0] + cruise[0], law[1] + push[1] + cruise[1])
+            cruise = cruise_velocity(self.gains, observations, p) if common > 0.0 else (0.0, 0.0)
+            velocity = (law[0] + common * (push[0] + cruise[0]), law[1] + common * (push[1] + cruise[1]))
+            cruise = (common * cruise[0], common * cruise[1])
         separation = separation_velocity(observations, p, own)
         if math.hypot(*velocity) < p.deadband_mps:
             self._blocked_since_s = self._escape_until_s = None
-            self._accumulate(law, heading_rad, now_s, active=mode == "formation")
+            self._accumulate(law, heading_rad, now_s,
+                             active=mode == "formation" and self.coverage_factor(now_s) >= 1.0)
             if separation != (0.0, 0.0):
                 return self._command(separation, observations, "separating", cruise)
             return FormationCommand(0.0, 0.0, "hold", velocity)
@@ -717,7 +751,8 @@ class FormationController:
         if avoidance.mode != "blocked":
             self._blocked_since_s = self._escape_until_s = None
             mode = mode if avoidance.mode == "clear" else avoidance.mode
-            self._accumulate(law, heading_rad, now_s, active=mode == "formation")
+            self._accumulate(law, heading_rad, now_s,
+                             active=mode == "formation" and self.coverage_factor(now_s) >= 1.0)
             return self._finish(avoidance.velocity_body, separation, observations, mode, cruise)
         self._accumulate(law, heading_rad, now_s, active=False)
         if self._blocked_since_s is None:

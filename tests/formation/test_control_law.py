@@ -406,6 +406,34 @@ def test_cruise_fades_out_while_the_view_does_not_fit_the_shape(design_for):
     assert cruise_velocity(gains, views, ControlParams(cruise_speed_mps=0.0)) == (0.0, 0.0)
 
 
+def test_a_few_boats_that_see_only_each_other_neither_cruise_nor_push_off(design_for):
+    """Cut off from the rest of a grid, a corner patch that fits the shape well must
+    not cruise (or push with its integral) away from the others."""
+    design = design_for("grid-5x5")
+    views = _formed_views(design, 0.0, 0j, [0.0] * 25)
+    boat = 1                                     # a corner: 5 neighbours in its row
+    gains = agent_gains(design, boat)
+    full_view = views[boat]
+    assert cruise_velocity(gains, full_view, PARAMS) != (0.0, 0.0)   # a good fit: cruise
+    patch = {j: full_view[j] for j in (2, 6)}                        # 2 of 5: below half
+    assert shape_orientation(gains, patch)[1] < 1e-9                 # fits perfectly
+    c = FormationController(gains, PARAMS)
+    c._integral = 0.1 / PARAMS.integral_gain_per_s                   # a push of 0.1 m/s north
+    for k in range(30):
+        command = c.step(patch, 0.1 * k, 0.0)
+    assert command.mode in ("formation", "hold")
+    assert math.hypot(*command.velocity_body) < 0.01                 # no cruise, no push
+    assert abs(c._integral) == pytest.approx(0.1 / PARAMS.integral_gain_per_s)   # nor growth
+    # the whole row back in view (within the window): cruise and push are back in full
+    for k in range(30, 40):
+        command = c.step(full_view, 0.1 * k, 0.0)
+    assert math.hypot(*command.velocity_body) > PARAMS.cruise_speed_mps
+    assert c.coverage_factor(3.9) == 1.0
+    # half the row seen for longer than the window: nothing
+    c.step(patch, 10.0, 0.0)
+    assert c.coverage_factor(10.0) == 0.0
+
+
 def test_cruising_boats_tilt_for_corrections_and_go_bow_first(design_for):
     design = design_for("raft-2x3")
     views = _formed_views(design, 0.0, 0j, [0.0] * 6)          # all bows north, formed

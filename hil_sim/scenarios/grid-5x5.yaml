@@ -1,6 +1,6 @@
 # Twenty-five bays form a 5x5 grid.
 # Random start positions and headings (seeded: --seed changes them) in a
-# 70 m x 70 m box, 3 m spacing, 4 m/s wind with gusts, 0.2 m/s current.
+# 60 m x 60 m box, 3 m spacing, 4 m/s wind with gusts, 0.2 m/s current.
 name: grid-5x5
 description: Twenty-five bays form a 5x5 grid.
 seed: 1
@@ -20,7 +20,7 @@ environment:
 fleet:
   shape: grid-5x5            # onboard/formation/shapes/grid-5x5.yaml (3 m spacing)
   model: bay
-  start_box_m: [70, 70]
+  start_box_m: [60, 60]
   min_start_separation_m: 5.0
 sensing:
   fidelity: sensor           # neighbour records straight from truth (hil_sim/sensing)

@@ -170,12 +170,13 @@ class ControlParams:
     cruise_fit_full_m: float = 0.3
     cruise_fit_zero_m: float = 1.0
     # The cruise and the integral's push move a boat along with whoever it sees. A few
-    # boats that see only each other would move off together, away from the rest of
-    # the swarm: both are full only while this boat sees at least coverage_full of
-    # its row, none at coverage_zero or less (and the integral does not grow there).
-    # A neighbour counts as seen for coverage_window_s, so dropouts do not flicker it.
-    coverage_full: float = 0.75
-    coverage_zero: float = 0.5
+    # boats that see only each other would move off together, and a swarm that cruised
+    # before every boat had joined would leave its stragglers behind: both are full
+    # only while this boat sees at least coverage_full of its row, none at
+    # coverage_zero or less (and the integral does not grow below full). A neighbour
+    # counts as seen for coverage_window_s, so dropouts do not flicker it.
+    coverage_full: float = 1.0
+    coverage_zero: float = 0.75
     coverage_window_s: float = 2.0
     # The heading loop aims at cruise + this fraction of the formation's correction (the
     # surge takes all of it): lateral corrections by small tilts, not by turning round.

@@ -151,6 +151,10 @@ class ControlParams:
     loose_ramp_s: float = 40.0
     rebalance_missing: bool = True    # re-balance the row when neighbours are missing
     join_speed_mps: float = 0.8       # no neighbour in view, others are: close on them
+    # ... up to this far from the nearest (full speed join_ramp_m beyond it): a boat
+    # among strangers waits near them instead of pressing on into their keep-out
+    join_standoff_m: float = 3.0
+    join_ramp_m: float = 2.0
     obstacle_hold_s: float = 0.3      # a boat that drops out of view still counts for avoidance
     # Stern first (0: never): a velocity behind the beam and at most this fast is made
     # by backing along it instead of turning round; the switch has this hysteresis.
@@ -209,7 +213,8 @@ class ControlParams:
                      "reverse_hysteresis_rad", "integral_gain_per_s", "integral_limit_mps",
                      "integral_zone_mps", "cruise_speed_mps", "cruise_fit_full_m",
                      "cruise_fit_zero_m", "heading_correction_weight", "surge_drag_linear_per_s",
-                     "distance_neighbours_ref", "coverage_window_s",
+                     "distance_neighbours_ref", "coverage_window_s", "join_standoff_m",
+                     "join_ramp_m",
                      "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -498,7 +503,10 @@ def separation_velocity(observations: Observations, params: ControlParams,
 def join_velocity(observations: Observations, params: ControlParams,
                   own_id: int | None = None) -> tuple[float, float] | None:
     """None of its neighbours in view but other boats are: head for the nearest one,
-    at join_speed_mps, until the neighbours come into view (None: nobody seen)."""
+    at join_speed_mps, until the neighbours come into view (None: nobody seen). The
+    speed falls to 0 at join_standoff_m from it: a boat that had pressed on into a
+    stranger it cannot place jostled it in its keep-out for hundreds of seconds (and
+    once touched it, grid-5x5 seed 11), where waiting beside it costs nothing."""
     nearest = None
     for j, value in observations.items():
         m = _finite_pair(value)
@@ -510,7 +518,11 @@ def join_velocity(observations: Observations, params: ControlParams,
     if nearest is None:
         return None
     dist, (x, y) = nearest
-    return (params.join_speed_mps * x / dist, params.join_speed_mps * y / dist)
+    if params.join_ramp_m > 0:
+        speed = params.join_speed_mps * min(1.0, max(0.0, (dist - params.join_standoff_m) / params.join_ramp_m))
+    else:
+        speed = params.join_speed_mps if dist > params.join_standoff_m else 0.0
+    return (speed * x / dist, speed * y / dist)
 
 
 def braking_speed_limit(direction_rad: float, observations: Observations,

@@ -282,6 +282,14 @@ def test_join_when_no_neighbour_is_in_view(design_for):
     assert join_velocity({}, PARAMS) is None
 
 
+def test_joining_waits_beside_a_stranger_instead_of_pressing_into_it():
+    speeds = [math.hypot(*join_velocity({77: (d, 0.0)}, PARAMS)) for d in (20.0, 5.0, 4.0, 3.0, 1.5)]
+    assert speeds[0] == speeds[1] == pytest.approx(PARAMS.join_speed_mps)      # full beyond 5 m
+    assert speeds[2] == pytest.approx(PARAMS.join_speed_mps / 2)               # ramps in the last 2 m
+    assert speeds[3] == speeds[4] == 0.0                                        # waits at 3 m and inside
+    assert join_velocity({77: (1.5, 0.0)}, PARAMS) == (0.0, 0.0)               # still "join", not None
+
+
 def test_a_boat_that_blinks_out_still_blocks(design_for):
     gains = AgentGains(3, {7: 0.5 + 0j}, {7: 0.5})            # attracted at boat 7
     controller = FormationController(gains, ControlParams(distance_gain_mps=0.0))

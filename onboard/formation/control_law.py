@@ -74,6 +74,9 @@ the heading and speed controllers. No world position, no compass, no messages.
    of the shape plane, seen through that fit. A boat that moves can correct a
    lateral error by a small tilt of its course; one at rest must turn for it. The
    formation then travels at about cruise_speed_mps; e_f is translation-invariant.
+   Cruise and integral push are common pushes, so both need the boat's whole row
+   in view (coverage_full; none at coverage_zero): a cut-off patch must not move
+   off together, nor a swarm cruise away from a straggler.
 8. Separation: a boat seen inside avoid_radius_m adds a push away from it
    ("separating" when that is all the boat does).
 
@@ -101,8 +104,9 @@ temporary perturbation (the paper shows robustness to switches in the sensing
 topology). Boats seen within the last obstacle_hold_s still count for collision
 avoidance (one missed detection must not open a hole in the cones; without it,
 30 % dropouts gave occasional contacts). A boat that sees none of its neighbours
-but sees other boats heads for the nearest at join_speed_mps ("join") until its
-neighbours come into view; one that sees nobody holds ("no_neighbours").
+but sees other boats heads for the nearest at join_speed_mps ("join"), stopping
+join_standoff_m from it, until its neighbours come into view; one that sees
+nobody holds ("no_neighbours").
 Non-finite or malformed measurements are ignored, never raised on.
 
 Plane convention: see shapes.py; a body measurement (x, y) is c = x - i*y.

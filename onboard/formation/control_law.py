@@ -740,6 +740,7 @@ class FormationController:
             self._started_s = now_s
         law, used = formation_velocity(self.gains, observations, p, self.scale(now_s))
         self._note_row_seen(observations, now_s)
+        common = self.coverage_factor(now_s)      # share of the cruise and push that applies
         observations = self._with_recent(observations, now_s)
         cruise = (0.0, 0.0)
         if used == 0:
@@ -751,7 +752,6 @@ class FormationController:
             mode = "join"
         else:
             mode = "formation"
-            common = self.coverage_factor(now_s)
             push = self._push(heading_rad)
             cruise = cruise_velocity(self.gains, observations, p) if common > 0.0 else (0.0, 0.0)
             velocity = (law[0] + common * (push[0] + cruise[0]), law[1] + common * (push[1] + cruise[1]))
@@ -760,7 +760,7 @@ class FormationController:
         if math.hypot(*velocity) < p.deadband_mps:
             self._blocked_since_s = self._escape_until_s = None
             self._accumulate(law, heading_rad, now_s,
-                             active=mode == "formation" and self.coverage_factor(now_s) >= 1.0)
+                             active=mode == "formation" and common >= 1.0)
             if separation != (0.0, 0.0):
                 return self._command(separation, observations, "separating", cruise)
             return FormationCommand(0.0, 0.0, "hold", velocity)
@@ -769,7 +769,7 @@ class FormationController:
             self._blocked_since_s = self._escape_until_s = None
             mode = mode if avoidance.mode == "clear" else avoidance.mode
             self._accumulate(law, heading_rad, now_s,
-                             active=mode == "formation" and self.coverage_factor(now_s) >= 1.0)
+                             active=mode == "formation" and common >= 1.0)
             return self._finish(avoidance.velocity_body, separation, observations, mode, cruise)
         self._accumulate(law, heading_rad, now_s, active=False)
         if self._blocked_since_s is None:

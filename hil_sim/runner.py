@@ -107,9 +107,9 @@ class SimRunner:
         self._converged_steps = 0
         self._cube = None
         self._held_since_s: float | None = None
+        self._cpu_start_s: float | None = None
         # how long each boat took to answer its boundary's telemetry (decode,
         # estimate, control, send), as the simulator saw it
-        self._cpu_start_s: float | None = None
         self.step_latencies_ms: list[float] = []
         try:
             for index, spec in enumerate(scenario.boats):
@@ -190,21 +190,23 @@ class SimRunner:
         new instant: the path for cameras (one scene needs every boat at the same
         instant) and for a run that is not lockstepped."""
         dt_s = self.scenario.physics_dt_s
-        now_s = self.sim_time_s
         # One poll for every boat's link: most substeps nobody has sent anything,
         # and a failed read per boat per substep cost more than the autopilot loop.
         readable = set(select.select(self._autopilot_fds, [], [], 0.0)[0]) if self._autopilot_fds else ()
         for boat, fd in zip(self.boats, self._autopilot_fds):
-            self._advance_boat(boat, now_s, dt_s, read_link=fd in readable)
+            self._advance_boat(boat, self._physics_steps, read_link=fd in readable)
         self._physics_steps += 1
-        # time from the step count, so control-step boundaries stay exact
         self.sim_time_s = self._physics_steps * dt_s
         self._emit_instant()
 
-    def _advance_boat(self, boat: SimBoat, now_s: float, dt_s: float, *, read_link: bool) -> None:
-        """One boat's autopilot loop at now_s and its hull's physics step to
-        now_s + dt_s. Nothing here reads another boat: the water is a function of
-        time and place, so boats can be stepped in any order."""
+    def _advance_boat(self, boat: SimBoat, step: int, *, read_link: bool) -> None:
+        """One boat's autopilot loop at physics step `step` and its hull's physics
+        step to the next. Instants come from the step count (not by adding dt), so
+        control-step boundaries stay exact and are the same floats whichever way
+        the boats are stepped. Nothing here reads another boat: the water is a
+        function of time and place, so boats can be stepped in any order."""
+        dt_s = self.scenario.physics_dt_s
+        now_s = step * dt_s
         self._apply_link_outage(boat, now_s)
         if read_link:
             boat.autopilot.handle_incoming(now_s)
@@ -213,7 +215,7 @@ class SimRunner:
             pwm_to_command(pwm_us[ch - 1], *rng) if pwm_us[ch - 1] > 0 else 0.0
             for ch, rng in zip(boat.servo_channels, boat.servo_ranges)]
         boat.vessel.step(dt_s, boat.thruster_commands, self.environment, now_s)
-        boat.truth = boat.vessel.truth(now_s + dt_s)
+        boat.truth = boat.vessel.truth((step + 1) * dt_s)
 
     def _emit_instant(self) -> None:
         """What leaves the simulator at the current instant, perception first so a
@@ -361,11 +363,10 @@ class SimRunner:
     def _advance_boat_through_step(self, boat: SimBoat, first_step: int, substeps: int,
                                    *, read_link: bool) -> None:
         """One boat through a whole control step, sending what is due at each of
-        its instants. Instants come from the step count, as in _substep, so they
-        are the same floats whichever way the boats are stepped."""
+        its instants."""
         dt_s = self.scenario.physics_dt_s
         for j in range(substeps):
-            self._advance_boat(boat, (first_step + j) * dt_s, dt_s, read_link=read_link and j == 0)
+            self._advance_boat(boat, first_step + j, read_link=read_link and j == 0)
             self._emit_boat(boat, (first_step + j + 1) * dt_s)
 
     def _wait_for_all_boats(self, on_progress: Callable[[str], None] | None) -> bool:

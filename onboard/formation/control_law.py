@@ -315,6 +315,16 @@ def _wrap(angle: float) -> float:
     return a - math.pi
 
 
+def linear_fade(value: float, zero_at: float, full_at: float) -> float:
+    """0 at or beyond zero_at, 1 at or beyond full_at (either side of it), linear
+    between: how much of the cruise applies by fit residual or by coverage."""
+    if (value - zero_at) * (full_at - zero_at) <= 0.0:
+        return 0.0
+    if (value - full_at) * (full_at - zero_at) >= 0.0:
+        return 1.0
+    return (value - zero_at) / (full_at - zero_at)
+
+
 def _finite_pair(value) -> tuple[float, float] | None:
     try:
         x, y = float(value[0]), float(value[1])
@@ -397,10 +407,9 @@ def cruise_velocity(gains: AgentGains, observations: Observations,
     if fit is None:
         return (0.0, 0.0)
     rot, residual, _ = fit
-    full, zero = params.cruise_fit_full_m, params.cruise_fit_zero_m
-    if residual >= zero:
+    fade = linear_fade(residual, zero_at=params.cruise_fit_zero_m, full_at=params.cruise_fit_full_m)
+    if fade == 0.0:
         return (0.0, 0.0)
-    fade = 1.0 if residual <= full else (zero - residual) / (zero - full)
     direction = rot * complex(math.cos(math.radians(params.cruise_direction_deg)),
                               math.sin(math.radians(params.cruise_direction_deg)))
     return plane_to_body(params.cruise_speed_mps * fade * direction)
@@ -669,11 +678,7 @@ class FormationController:
         p = self.params
         recent = sum(1 for t in self._row_seen_s.values() if now_s - t <= p.coverage_window_s)
         coverage = recent / max(1, len(self.gains.gains))
-        if coverage >= p.coverage_full:
-            return 1.0
-        if coverage <= p.coverage_zero:
-            return 0.0
-        return (coverage - p.coverage_zero) / (p.coverage_full - p.coverage_zero)
+        return linear_fade(coverage, zero_at=p.coverage_zero, full_at=p.coverage_full)
 
     def escape_wait_s(self) -> float:
         return self.params.gridlock_wait_s + self.params.gridlock_stagger_s * (self.gains.boat_id % 10)

@@ -3,7 +3,9 @@
 Input each control step: the neighbours a boat sees, as {boat id: (x_fwd_m,
 y_stbd_m)} in ITS OWN body frame (x forward, y starboard). Output: a
 `FormationCommand` (heading change relative to the current heading, speed) for
-the heading and speed controllers. No world position, no compass, no messages.
+the heading and speed controllers. No world position, no messages; the compass
+heading (any constant offset from north will do) serves only as a steady frame for
+the integral action (6) and the search memory (9).
 
 1. Barycentric term (Fathian et al., IEEE T-RO 2021, arXiv 1807.11058, the
    single-integrator law u_i = sum_j A_ij (q_j - q_i)): each complex gain A_ij
@@ -79,6 +81,17 @@ the heading and speed controllers. No world position, no compass, no messages.
    off together, nor a swarm cruise away from a straggler.
 8. Separation: a boat seen inside avoid_radius_m adds a push away from it
    ("separating" when that is all the boat does).
+9. Search (search_speed_mps): a boat that has seen less than search_coverage of
+   its row for search_after_s heads for where it last saw the missing ones
+   (search.py: remembered in its compass frame and moved by its own dead-reckoned
+   travel), adding search_speed_mps toward their centroid to whatever the law
+   says ("search"); a boat that never saw its row heads for the boats it has lost
+   from view. Without it, a few boats cut off early in a big swarm's
+   gathering held still out of sight of the rest for good (grid-5x5 seeds 11 and
+   16). A neighbour is given up once the boat is within search_arrive_m of where
+   it was and still does not see it, or search_memory_s after its last sighting.
+   The search is a bounded push made only while the boat sees too little of its
+   row for the law to place it; it is outside the V argument, like the escape.
 
 Loose start (optional, per shape; grid-5x5 uses it): from random starts a big
 swarm is first tangled (boats on the wrong side of each other), so the
@@ -118,6 +131,7 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 from onboard.formation.gain_design import GainDesign
+from onboard.formation.search import NeighbourMemory, body_to_compass, compass_to_body
 from onboard.formation.shapes import Shape
 
 Observations = Mapping[int, tuple[float, float]]
@@ -159,6 +173,14 @@ class ControlParams:
     # among strangers waits near them instead of pressing on into their keep-out
     join_standoff_m: float = 3.0
     join_ramp_m: float = 2.0
+    # Search (0: off): seen less than search_coverage of the row (within
+    # coverage_window_s) for search_after_s -> head at search_speed_mps for where the
+    # missing ones were last seen (module doc, 9).
+    search_speed_mps: float = 0.6
+    search_coverage: float = 0.5
+    search_after_s: float = 10.0
+    search_arrive_m: float = 5.0
+    search_memory_s: float = 300.0
     obstacle_hold_s: float = 0.3      # a boat that drops out of view still counts for avoidance
     # Stern first (0: never): a velocity behind the beam and at most this fast is made
     # by backing along it instead of turning round; the switch has this hysteresis.
@@ -218,7 +240,8 @@ class ControlParams:
                      "integral_zone_mps", "cruise_speed_mps", "cruise_fit_full_m",
                      "cruise_fit_zero_m", "heading_correction_weight", "surge_drag_linear_per_s",
                      "distance_neighbours_ref", "coverage_window_s", "join_standoff_m",
-                     "join_ramp_m",
+                     "join_ramp_m", "search_speed_mps", "search_after_s", "search_arrive_m",
+                     "search_memory_s",
                      "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -234,6 +257,9 @@ class ControlParams:
         if self.heading_correction_weight > 1.0:
             raise ValueError("formation control: heading_correction_weight must be in [0, 1], got "
                              f"{self.heading_correction_weight!r}")
+        if not 0.0 <= self.search_coverage <= 1.0:
+            raise ValueError("formation control: search_coverage must be in [0, 1], got "
+                             f"{self.search_coverage!r}")
         if not 0.0 <= self.coverage_zero < self.coverage_full <= 1.0:
             raise ValueError("formation control: need 0 <= coverage_zero < coverage_full <= 1, got "
                              f"{self.coverage_zero} and {self.coverage_full}")
@@ -286,7 +312,7 @@ def agent_gains(design: GainDesign, boat_id: int) -> AgentGains:
 class FormationCommand:
     heading_rel_rad: float     # turn this much from the current heading (starboard +)
     speed_mps: float           # along the bow; < 0: stern first
-    mode: str = "formation"    # formation | join | deflected | blocked | escape | separating | hold | no_neighbours
+    mode: str = "formation"    # formation | join | search | deflected | blocked | escape | separating | hold | no_neighbours
     velocity_body: tuple[float, float] = (0.0, 0.0)   # desired (x_fwd, y_stbd) m/s after avoidance
 
 
@@ -323,6 +349,13 @@ def linear_fade(value: float, zero_at: float, full_at: float) -> float:
     if (value - full_at) * (full_at - zero_at) >= 0.0:
         return 1.0
     return (value - zero_at) / (full_at - zero_at)
+
+
+def _saturate(velocity: tuple[float, float], max_speed_mps: float) -> tuple[float, float]:
+    speed = math.hypot(*velocity)
+    if speed <= max_speed_mps:
+        return velocity
+    return (velocity[0] * max_speed_mps / speed, velocity[1] * max_speed_mps / speed)
 
 
 def _finite_pair(value) -> tuple[float, float] | None:
@@ -624,23 +657,11 @@ def wants_reverse(velocity_body: tuple[float, float], params: ControlParams,
     return speed <= params.reverse_speed_mps and off_bow > HALF_PI + params.reverse_hysteresis_rad
 
 
-def body_to_compass(xy: tuple[float, float], heading_rad: float) -> complex:
-    """A body-frame vector (x fwd, y stbd) in the compass frame (north', east'), as
-    north' + i east'. The compass may be off true north by any constant angle."""
-    c, s = math.cos(heading_rad), math.sin(heading_rad)
-    return complex(xy[0] * c - xy[1] * s, xy[0] * s + xy[1] * c)
-
-
-def compass_to_body(v: complex, heading_rad: float) -> tuple[float, float]:
-    c, s = math.cos(heading_rad), math.sin(heading_rad)
-    return (v.real * c + v.imag * s, -v.real * s + v.imag * c)
-
-
 @dataclass
 class FormationController:
     """One boat's controller: the pure law plus its little state (the gridlock timer,
     the loose-start clock, the boats seen in the last obstacle_hold_s, whether it is
-    backing, and the integral in its compass frame)."""
+    backing, the integral in its compass frame, and the search memory)."""
     gains: AgentGains
     params: ControlParams = field(default_factory=ControlParams)
     _blocked_since_s: float | None = None
@@ -651,6 +672,8 @@ class FormationController:
     _integral: complex = 0j            # compass frame (north' + i east'), m; k_i times it is m/s
     _integral_time_s: float | None = None
     _row_seen_s: dict = field(default_factory=dict)     # row neighbour id -> last time seen
+    _memory: NeighbourMemory = field(default_factory=NeighbourMemory)   # compass frame
+    _lost_since_s: float | None = None     # since when the row's coverage is below search_coverage
 
     def scale(self, now_s: float) -> float:
         """Distance scale of the loose start at now_s (1 when it is off or over)."""
@@ -671,14 +694,56 @@ class FormationController:
             if j in observations and _finite_pair(observations[j]) is not None:
                 self._row_seen_s[j] = now_s
 
+    def coverage(self, now_s: float) -> float:
+        """The share of this boat's row it has seen within coverage_window_s."""
+        window = self.params.coverage_window_s
+        recent = sum(1 for t in self._row_seen_s.values() if now_s - t <= window)
+        return recent / max(1, len(self.gains.gains))
+
     def coverage_factor(self, now_s: float) -> float:
         """How much of the cruise and the integral's push applies: 1 while this boat has
         seen at least coverage_full of its row within coverage_window_s, 0 at
         coverage_zero or less, linear between."""
         p = self.params
-        recent = sum(1 for t in self._row_seen_s.values() if now_s - t <= p.coverage_window_s)
-        coverage = recent / max(1, len(self.gains.gains))
-        return linear_fade(coverage, zero_at=p.coverage_zero, full_at=p.coverage_full)
+        return linear_fade(self.coverage(now_s), zero_at=p.coverage_zero, full_at=p.coverage_full)
+
+    def _search_velocity(self, observations: Observations, now_s: float, heading_rad: float | None,
+                         speed_mps: float | None) -> tuple[float, float] | None:
+        """The search push (body frame, m/s), or None while the boat sees enough of its
+        row, has not been short of it for search_after_s, or remembers none of the
+        missing ones (module doc, 9). Keeps the memory up to date either way."""
+        p = self.params
+        if p.search_speed_mps <= 0.0 or heading_rad is None or not math.isfinite(heading_rad):
+            return None
+        self._memory.travel(0.0 if speed_mps is None else speed_mps, heading_rad, now_s)
+        seen = {}
+        for j, value in observations.items():
+            m = _finite_pair(value)
+            if m is not None and j != self.gains.boat_id:
+                seen[j] = m
+        self._memory.observe(seen, heading_rad, now_s)
+        if self.coverage(now_s) >= p.search_coverage:
+            self._lost_since_s = None
+            return None
+        if self._lost_since_s is None:
+            self._lost_since_s = now_s
+        if now_s - self._lost_since_s < p.search_after_s:
+            return None
+        missing = self._memory.missing(now_s, p.coverage_window_s, p.search_memory_s)
+        # Where a missing boat was is reached, and it is not there: give it up.
+        arrived = [j for j, c in missing.items() if abs(c) < p.search_arrive_m]
+        self._memory.forget(arrived)
+        missing = {j: c for j, c in missing.items() if j not in arrived}
+        # The row's own boats first; failing them, any boat lost from view (a boat that
+        # never saw its row still saw where the crowd was).
+        targets = {j: c for j, c in missing.items() if j in self.gains.gains} or missing
+        if not targets:
+            return None
+        centre = sum(targets.values()) / len(targets)
+        if abs(centre) < p.search_arrive_m:      # amid where they were: nowhere to go
+            self._memory.forget(targets)
+            return None
+        return compass_to_body(p.search_speed_mps * centre / abs(centre), heading_rad)
 
     def escape_wait_s(self) -> float:
         return self.params.gridlock_wait_s + self.params.gridlock_stagger_s * (self.gains.boat_id % 10)
@@ -736,9 +801,11 @@ class FormationController:
             self._integral *= cap / abs(self._integral)
 
     def step(self, observations: Observations, now_s: float,
-             heading_rad: float | None = None) -> FormationCommand:
+             heading_rad: float | None = None, speed_mps: float | None = None) -> FormationCommand:
         """One control step. heading_rad: the boat's compass heading (any constant offset
-        from north will do), used only by the integral action; None: no integral."""
+        from north will do), used only by the integral action and the search; None:
+        neither. speed_mps: the boat's speed through the water along the bow (< 0:
+        astern), for the search memory's dead reckoning; None counts as 0."""
         p = self.params
         own = self.gains.boat_id
         if self._started_s is None:
@@ -746,21 +813,26 @@ class FormationController:
         law, used = formation_velocity(self.gains, observations, p, self.scale(now_s))
         self._note_row_seen(observations, now_s)
         common = self.coverage_factor(now_s)      # share of the cruise and push that applies
+        search = self._search_velocity(observations, now_s, heading_rad, speed_mps)
         observations = self._with_recent(observations, now_s)
         cruise = (0.0, 0.0)
         if used == 0:
             self._accumulate(law, heading_rad, now_s, active=False)
-            velocity = join_velocity(observations, p, own)
+            velocity, mode = search, "search"
+            if velocity is None:
+                velocity, mode = join_velocity(observations, p, own), "join"
             if velocity is None:
                 self._blocked_since_s = self._escape_until_s = None
                 return FormationCommand(0.0, 0.0, "no_neighbours")
-            mode = "join"
         else:
             mode = "formation"
             push = self._push(heading_rad)
             cruise = cruise_velocity(self.gains, observations, p) if common > 0.0 else (0.0, 0.0)
             velocity = (law[0] + common * (push[0] + cruise[0]), law[1] + common * (push[1] + cruise[1]))
             cruise = (common * cruise[0], common * cruise[1])
+            if search is not None:
+                mode = "search"
+                velocity = _saturate((velocity[0] + search[0], velocity[1] + search[1]), p.max_speed_mps)
         separation = separation_velocity(observations, p, own)
         if math.hypot(*velocity) < p.deadband_mps:
             self._blocked_since_s = self._escape_until_s = None

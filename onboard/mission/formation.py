@@ -49,7 +49,7 @@ _IDLE_MODES = frozenset({"no_neighbours"})
 @dataclass(frozen=True, slots=True)
 class FormationStatus:
     """What the formation wants this tick. `active` False: send the neutral command."""
-    mode: str                     # formation | deflected | hold | blocked | escape | no_neighbours
+    mode: str                     # formation | join | search | deflected | hold | blocked | escape | no_neighbours
     active: bool
     heading_cmd_rad: float        # autopilot heading frame (whatever its offset), (-pi, pi]
     heading_rel_rad: float        # from the bow, starboard +
@@ -111,7 +111,13 @@ class FormationMission:
 
     def step(self, attitude: AttitudeState, neighbours: Mapping[int, tuple[float, float]],
              now_s: float) -> FormationStatus:
-        command = self.controller.step(neighbours, now_s, attitude.heading_rad)
+        # The boat's speed through the water for the search memory's dead reckoning: the
+        # surge model's estimate, or without one the speed last asked for.
+        if self.surge is not None:
+            speed_mps = self.surge.speed_mps
+        else:
+            speed_mps = 0.0 if self.last is None or self.last.mode in _IDLE_MODES else self.last.speed_mps
+        command = self.controller.step(neighbours, now_s, attitude.heading_rad, speed_mps)
         self.last = command
         active = command.mode not in _IDLE_MODES
         heading_cmd = wrap_pi(attitude.heading_rad + command.heading_rel_rad)

@@ -65,7 +65,9 @@ the integral action (6) and the search memory (9).
    made by backing along it instead of turning round (the heading change then
    points the stern at u, the speed is negative); the same cos^2 argument holds for
    the stern. While the leading end points into a collision cone the speed is 0
-   (turn first).
+   (turn first), unless a boat is inside the keep-out and that end leads away
+   from it (then only the braking envelope slows it: a wedged boat backs out of
+   the intrusion instead of drifting with the wind).
 6. Integral action (integral_gain_per_s): the law's velocity, integrated in the
    compass frame, pushes against steady relative drift (wind on hulls at
    different headings), which a proportional law meets only with a steady error.
@@ -608,12 +610,15 @@ def limit_for_braking(velocity_body: tuple[float, float], observations: Observat
 def boat_command(velocity_body: tuple[float, float], observations: Observations,
                  params: ControlParams, mode: str, own_id: int | None = None,
                  reversing: bool = False,
-                 axis_body: tuple[float, float] | None = None) -> FormationCommand:
+                 axis_body: tuple[float, float] | None = None,
+                 separation_body: tuple[float, float] = (0.0, 0.0)) -> FormationCommand:
     """Desired velocity -> heading change and signed speed for a boat that moves along
     its axis: ahead along the bow, or, when `reversing`, stern first (speed < 0, the
     heading change then points the STERN at the velocity). axis_body: aim the axis at
     this direction instead of the velocity's (the speed is the velocity's component
-    along the bow either way)."""
+    along the bow either way). separation_body: the separation push in the velocity;
+    an end that leads away from the boats inside the keep-out may move even while it
+    points into a cone, within the braking envelope."""
     vx, vy = velocity_body
     speed = math.hypot(vx, vy)
     if speed == 0.0:
@@ -627,13 +632,18 @@ def boat_command(velocity_body: tuple[float, float], observations: Observations,
     if params.reverse_speed_mps <= 0.0:
         along = max(along, 0.0)
     cones = collision_cones(observations, params, own_id)
+    # Wedged in a crowd with a boat inside the keep-out, both ends may point into cones;
+    # zeroed, the speed left the boat to the wind, which pushed two such boats into a
+    # graze (grid-5x5 seeds 3 and 16). An end that leads away from the intruders moves,
+    # slowed by the braking envelope toward whatever is ahead of it.
+    sep_along = separation_body[0]
     if along > 0.0:
-        if _inside(0.0, cones):
+        if _inside(0.0, cones) and sep_along <= 0.0:
             along = 0.0                      # the bow points at someone: turn first
         along = min(along, braking_speed_limit(0.0, observations, params, own_id),
                     params.max_speed_mps)
     elif along < 0.0:
-        if _inside(math.pi, cones):
+        if _inside(math.pi, cones) and sep_along >= 0.0:
             along = 0.0                      # the stern points at someone: turn first
         along = max(along, -braking_speed_limit(math.pi, observations, params, own_id),
                     -params.reverse_speed_mps)
@@ -839,7 +849,7 @@ class FormationController:
             self._accumulate(law, heading_rad, now_s,
                              active=mode == "formation" and common >= 1.0)
             if separation != (0.0, 0.0):
-                return self._command(separation, observations, "separating", cruise)
+                return self._command(separation, observations, "separating", cruise, separation)
             return FormationCommand(0.0, 0.0, "hold", velocity)
         avoidance = avoid_collisions(velocity, observations, p, escape=False, own_id=own)
         if avoidance.mode != "blocked":
@@ -869,10 +879,11 @@ class FormationController:
         velocity = limit_for_braking(velocity, observations, self.params, self.gains.boat_id)
         if separation != (0.0, 0.0):
             velocity = (velocity[0] + separation[0], velocity[1] + separation[1])
-        return self._command(velocity, observations, mode, cruise)
+        return self._command(velocity, observations, mode, cruise, separation)
 
     def _command(self, velocity: tuple[float, float], observations: Observations, mode: str,
-                 cruise: tuple[float, float]) -> FormationCommand:
+                 cruise: tuple[float, float],
+                 separation: tuple[float, float] = (0.0, 0.0)) -> FormationCommand:
         """Where the axis points and which end leads. In plain formation mode the axis aims
         at cruise + heading_correction_weight * (the rest): cruising, a boat corrects its
         lateral place by tilting a little off the common course, not by turning to every
@@ -886,4 +897,5 @@ class FormationController:
         # cruise bow first: backing is for corrections, not for the voyage
         self._reversing = (not cruising) and wants_reverse(velocity if axis is None else axis, p,
                                                            self._reversing)
-        return boat_command(velocity, observations, p, mode, self.gains.boat_id, self._reversing, axis)
+        return boat_command(velocity, observations, p, mode, self.gains.boat_id, self._reversing, axis,
+                            separation)

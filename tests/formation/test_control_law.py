@@ -658,3 +658,19 @@ def test_a_boat_that_never_saw_its_row_searches_for_the_boats_it_lost(design_for
         t += 0.1
     assert command.mode == "search"
     assert np.angle(complex(*command.velocity_body) / complex(22.0, 0.0)) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_wedged_boat_moves_away_from_a_boat_inside_its_keep_out(design_for):
+    """A boat 1.2 m astern (inside the 1.4 m keep-out), another 1.9 m ahead (its cone
+    covers the bow): the boat does not sit still for the wind to close the gap; it
+    creeps ahead within the braking envelope. With the boat ahead inside the
+    keep-out too, the envelope stops it."""
+    gains = agent_gains(design_for("grid-5x5"), 13)
+    c = FormationController(gains, ControlParams(distance_gain_mps=0.0))
+    wedged = {101: (-1.2, 0.0), 102: (1.9, 0.05)}
+    command = c.step(wedged, 0.0, 0.0, 0.0)
+    assert command.speed_mps > 0.0
+    assert command.speed_mps <= braking_speed_limit(0.0, wedged, c.params, 13) + 1e-12
+    assert abs(command.heading_rel_rad) < 0.1
+    squeezed = FormationController(gains, ControlParams(distance_gain_mps=0.0))
+    assert squeezed.step({101: (-1.2, 0.0), 102: (1.35, 0.0)}, 0.0, 0.0, 0.0).speed_mps == 0.0

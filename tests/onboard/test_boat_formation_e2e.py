@@ -73,8 +73,9 @@ def test_three_blind_boats_form_the_triangle(tmp_path):
         assert all(t["perception"] == "connected" for t in active[:-3])
         others = sorted(set(shape.ids) - {boat_id})
         assert sum(t["neighbours"] == others for t in active) > 0.8 * len(active)
-        assert {t["formation_mode"] for t in active} <= {"formation", "join", "deflected", "hold",
-                                                         "blocked", "escape", "no_neighbours"}
+        assert {t["formation_mode"] for t in active} <= {"formation", "join", "search", "deflected",
+                                                         "hold", "blocked", "escape", "separating",
+                                                         "no_neighbours"}
         events = [r["event"] for r in records if r["type"] == "event"]
         assert "perception_connected" in events and "perception_corrupt" not in events
 

@@ -1,6 +1,7 @@
 """The issue's Done-when over seeds, on the full simulator (slow: `pytest -m slow
 tests/sim/test_swarm_seeds.py`, about 15-30 minutes on two cores): raft-2x3 and
-x-5 over seeds 1..20 each, grid-3x3 and grid-5x5 over a few, every run to
+x-5 over seeds 1..20 each, grid-3x3 and grid-5x5 over a few (grid-5x5's include
+the two where boats are cut off and must search), every run to
 `e_f` < 0.1 m held for the scenario's 20 s, with no collision.
 
 Each run is a real `scarab swarm` (simulator + one boat process per boat, MAVLink
@@ -78,7 +79,8 @@ def sweep(shape: str, seeds, out_dir: Path, port_base: int) -> list[dict]:
     ("raft-2x3", range(1, 21), 22550),
     ("x-5", range(1, 21), 22650),
     ("grid-3x3", range(1, 4), 22750),
-    ("grid-5x5", range(1, 4), 22850),
+    # 11 and 16: a few boats are cut off early in the gathering and must search
+    ("grid-5x5", (1, 2, 3, 11, 16), 22850),
 ])
 def test_every_seed_forms_and_holds_without_contact(tmp_path, shape, seeds, port_base):
     out_dir = Path(os.environ.get("SCARAB_SEED_TABLE_DIR", tmp_path))

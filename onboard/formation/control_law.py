@@ -72,7 +72,9 @@ the integral action (6) and the search memory (9).
    compass frame, pushes against steady relative drift (wind on hulls at
    different headings), which a proportional law meets only with a steady error.
    A compass offset is a constant rotation of that frame, so it cancels like the
-   body frame's rotation in 1.
+   body frame's rotation in 1. The push applies, and the integral grows, only as
+   far as the boat's own fit of the shape is good (as for the cruise, 7): near a
+   tangle the law is slow, and a wound-up push held one for good.
 7. Cruise (cruise_speed_mps): once a boat's own least-squares fit of the shape to
    its neighbours is good, it adds a common slow velocity along a fixed direction
    of the shape plane, seen through that fit. A boat that moves can correct a
@@ -196,7 +198,8 @@ class ControlParams:
     # Cruise (0: station keeping): the swarm moves at cruise_speed_mps along the shape
     # plane's direction cruise_direction_deg (counter-clockwise from its x axis), each boat
     # finding it from its own fit of the shape to its neighbours: full when that fit's rms
-    # residual is below cruise_fit_full_m, none above cruise_fit_zero_m.
+    # residual is below cruise_fit_full_m, none above cruise_fit_zero_m (the integral's
+    # push fades the same way, and the integral grows only at a full fit).
     cruise_speed_mps: float = 0.2
     cruise_direction_deg: float = 90.0
     cruise_fit_full_m: float = 0.3
@@ -431,6 +434,24 @@ def shape_orientation(gains: AgentGains, observations: Observations) -> tuple[co
     return rot, residual, len(pairs)
 
 
+def _oriented_fit(gains: AgentGains, observations: Observations,
+                  params: ControlParams) -> tuple[complex, float]:
+    """(the shape's orientation in the body plane, how good the fit is): 1 while the
+    boat's own fit of the shape has an rms residual of at most cruise_fit_full_m, 0 at
+    cruise_fit_zero_m or worse (or with fewer than 2 neighbours), linear between."""
+    fit = shape_orientation(gains, observations)
+    if fit is None:
+        return 1 + 0j, 0.0
+    rot, residual, _ = fit
+    return rot, linear_fade(residual, zero_at=params.cruise_fit_zero_m, full_at=params.cruise_fit_full_m)
+
+
+def shape_fit_factor(gains: AgentGains, observations: Observations, params: ControlParams) -> float:
+    """How much of the common pushes (cruise, integral) the boat's own fit allows: 1 for a
+    good fit, 0 for a poor one (_oriented_fit)."""
+    return _oriented_fit(gains, observations, params)[1]
+
+
 def cruise_velocity(gains: AgentGains, observations: Observations,
                     params: ControlParams) -> tuple[float, float]:
     """The common cruise velocity (x_fwd, y_stbd) in this boat's body frame: the shape
@@ -438,11 +459,7 @@ def cruise_velocity(gains: AgentGains, observations: Observations,
     while the fit is poor (a tangled start has no meaningful shape orientation)."""
     if params.cruise_speed_mps <= 0.0:
         return (0.0, 0.0)
-    fit = shape_orientation(gains, observations)
-    if fit is None:
-        return (0.0, 0.0)
-    rot, residual, _ = fit
-    fade = linear_fade(residual, zero_at=params.cruise_fit_zero_m, full_at=params.cruise_fit_full_m)
+    rot, fade = _oriented_fit(gains, observations, params)
     if fade == 0.0:
         return (0.0, 0.0)
     direction = rot * complex(math.cos(math.radians(params.cruise_direction_deg)),
@@ -826,6 +843,7 @@ class FormationController:
         search = self._search_velocity(observations, now_s, heading_rad, speed_mps)
         observations = self._with_recent(observations, now_s)
         cruise = (0.0, 0.0)
+        fit = 0.0                                 # how good this boat's fit of the shape is
         if used == 0:
             self._accumulate(law, heading_rad, now_s, active=False)
             velocity, mode = search, "search"
@@ -836,7 +854,12 @@ class FormationController:
                 return FormationCommand(0.0, 0.0, "no_neighbours")
         else:
             mode = "formation"
+            # The push, like the cruise, needs a good fit of the shape: in a tangle (x-5
+            # seed 29: two corners in each other's places) the integral wound up to its
+            # limit and pushed the swarm against itself for good.
+            fit = shape_fit_factor(self.gains, observations, p) if common > 0.0 else 0.0
             push = self._push(heading_rad)
+            push = (fit * push[0], fit * push[1])
             cruise = cruise_velocity(self.gains, observations, p) if common > 0.0 else (0.0, 0.0)
             velocity = (law[0] + common * (push[0] + cruise[0]), law[1] + common * (push[1] + cruise[1]))
             cruise = (common * cruise[0], common * cruise[1])
@@ -847,7 +870,7 @@ class FormationController:
         if math.hypot(*velocity) < p.deadband_mps:
             self._blocked_since_s = self._escape_until_s = None
             self._accumulate(law, heading_rad, now_s,
-                             active=mode == "formation" and common >= 1.0)
+                             active=mode == "formation" and common >= 1.0 and fit >= 1.0)
             if separation != (0.0, 0.0):
                 return self._command(separation, observations, "separating", cruise, separation)
             return FormationCommand(0.0, 0.0, "hold", velocity)
@@ -856,7 +879,7 @@ class FormationController:
             self._blocked_since_s = self._escape_until_s = None
             mode = mode if avoidance.mode == "clear" else avoidance.mode
             self._accumulate(law, heading_rad, now_s,
-                             active=mode == "formation" and common >= 1.0)
+                             active=mode == "formation" and common >= 1.0 and fit >= 1.0)
             return self._finish(avoidance.velocity_body, separation, observations, mode, cruise)
         self._accumulate(law, heading_rad, now_s, active=False)
         if self._blocked_since_s is None:

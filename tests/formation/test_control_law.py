@@ -674,3 +674,28 @@ def test_a_wedged_boat_moves_away_from_a_boat_inside_its_keep_out(design_for):
     assert abs(command.heading_rel_rad) < 0.1
     squeezed = FormationController(gains, ControlParams(distance_gain_mps=0.0))
     assert squeezed.step({101: (-1.2, 0.0), 102: (1.35, 0.0)}, 0.0, 0.0, 0.0).speed_mps == 0.0
+
+
+def test_a_tangled_boat_neither_winds_up_nor_applies_its_integral(design_for):
+    """x-5 seed 29: two corners in each other's places, every boat seeing its whole
+    row. The law is near a standstill there, so the integral wound up to its limit and
+    held the tangle for good. The push needs a good fit of the shape, like the cruise."""
+    design = design_for("x-5")
+    views = _formed_views(design, 0.0, 0j, [0.0] * 5)
+    boat = 3
+    tangled = dict(views[boat])
+    tangled[4], tangled[5] = tangled[5], tangled[4]          # the two corners swapped
+    gains = agent_gains(design, boat)
+    assert shape_orientation(gains, tangled)[1] > PARAMS.cruise_fit_zero_m
+    c = FormationController(gains, PARAMS)
+    plain = FormationController(gains, ControlParams(integral_gain_per_s=0.0))
+    c._integral = 0.15 / PARAMS.integral_gain_per_s
+    for k in range(50):
+        command, reference = c.step(tangled, 0.1 * k, 0.3), plain.step(tangled, 0.1 * k, 0.3)
+        assert command.velocity_body == pytest.approx(reference.velocity_body, abs=1e-12)
+    assert abs(c._integral) == pytest.approx(0.15 / PARAMS.integral_gain_per_s)   # no growth
+    # the shape fits: the push is back in full
+    formed = FormationController(gains, PARAMS)
+    formed._integral = c._integral
+    pushed = formed.step(views[boat], 0.0, 0.3)
+    assert math.hypot(*pushed.velocity_body) > 0.1

@@ -446,21 +446,17 @@ def _oriented_fit(gains: AgentGains, observations: Observations,
     return rot, linear_fade(residual, zero_at=params.cruise_fit_zero_m, full_at=params.cruise_fit_full_m)
 
 
-def shape_fit_factor(gains: AgentGains, observations: Observations, params: ControlParams) -> float:
-    """How much of the common pushes (cruise, integral) the boat's own fit allows: 1 for a
-    good fit, 0 for a poor one (_oriented_fit)."""
-    return _oriented_fit(gains, observations, params)[1]
-
-
 def cruise_velocity(gains: AgentGains, observations: Observations,
                     params: ControlParams) -> tuple[float, float]:
     """The common cruise velocity (x_fwd, y_stbd) in this boat's body frame: the shape
     plane's cruise direction seen through the boat's own fit of the shape, faded out
     while the fit is poor (a tangled start has no meaningful shape orientation)."""
-    if params.cruise_speed_mps <= 0.0:
-        return (0.0, 0.0)
-    rot, fade = _oriented_fit(gains, observations, params)
-    if fade == 0.0:
+    return _cruise_through_fit(*_oriented_fit(gains, observations, params), params)
+
+
+def _cruise_through_fit(rot: complex, fade: float, params: ControlParams) -> tuple[float, float]:
+    """cruise_velocity from a fit already made (_oriented_fit)."""
+    if params.cruise_speed_mps <= 0.0 or fade == 0.0:
         return (0.0, 0.0)
     direction = rot * complex(math.cos(math.radians(params.cruise_direction_deg)),
                               math.sin(math.radians(params.cruise_direction_deg)))
@@ -559,10 +555,7 @@ def separation_velocity(observations: Observations, params: ControlParams,
             push = params.separation_gain_per_s * (params.avoid_radius_m - dist)
             sx -= push * m[0] / dist
             sy -= push * m[1] / dist
-    speed = math.hypot(sx, sy)
-    if speed > params.escape_speed_mps:
-        sx, sy = sx * params.escape_speed_mps / speed, sy * params.escape_speed_mps / speed
-    return (sx, sy)
+    return _saturate((sx, sy), params.escape_speed_mps)
 
 
 def join_velocity(observations: Observations, params: ControlParams,
@@ -857,10 +850,10 @@ class FormationController:
             # The push, like the cruise, needs a good fit of the shape: in a tangle (x-5
             # seed 29: two corners in each other's places) the integral wound up to its
             # limit and pushed the swarm against itself for good.
-            fit = shape_fit_factor(self.gains, observations, p) if common > 0.0 else 0.0
+            rot, fit = _oriented_fit(self.gains, observations, p) if common > 0.0 else (1 + 0j, 0.0)
             push = self._push(heading_rad)
             push = (fit * push[0], fit * push[1])
-            cruise = cruise_velocity(self.gains, observations, p) if common > 0.0 else (0.0, 0.0)
+            cruise = _cruise_through_fit(rot, fit, p)
             velocity = (law[0] + common * (push[0] + cruise[0]), law[1] + common * (push[1] + cruise[1]))
             cruise = (common * cruise[0], common * cruise[1])
             if search is not None:

@@ -709,9 +709,19 @@ class FormationController:
             return 1.0
         return p.loose_scale - (p.loose_scale - 1.0) * elapsed / p.loose_ramp_s
 
+    def _valid(self, observations: Observations) -> dict[int, tuple[float, float]]:
+        """The well-formed, finite measurements of other boats, as float pairs: everything
+        after this in a step may take its input as clean."""
+        valid = {}
+        for j, value in observations.items():
+            m = _finite_pair(value)
+            if m is not None and j != self.gains.boat_id:
+                valid[j] = m
+        return valid
+
     def _note_row_seen(self, observations: Observations, now_s: float) -> None:
         for j in self.gains.gains:
-            if j in observations and _finite_pair(observations[j]) is not None:
+            if j in observations:
                 self._row_seen_s[j] = now_s
 
     def coverage(self, now_s: float) -> float:
@@ -736,12 +746,7 @@ class FormationController:
         if p.search_speed_mps <= 0.0 or heading_rad is None or not math.isfinite(heading_rad):
             return None
         self._memory.travel(0.0 if speed_mps is None else speed_mps, heading_rad, now_s)
-        seen = {}
-        for j, value in observations.items():
-            m = _finite_pair(value)
-            if m is not None and j != self.gains.boat_id:
-                seen[j] = m
-        self._memory.observe(seen, heading_rad, now_s)
+        self._memory.observe(observations, heading_rad, now_s)
         if self.coverage(now_s) >= p.search_coverage:
             self._lost_since_s = None
             return None
@@ -781,16 +786,11 @@ class FormationController:
         """Observations plus boats seen within obstacle_hold_s but not now (their last
         body-frame position, a little stale): one missed detection must not open a
         hole in the collision cones. Only avoidance uses them, never the formation."""
-        for j, value in observations.items():
-            m = _finite_pair(value)
-            if m is not None:
-                self._last_seen[j] = (now_s, m)
-        merged = {j: m for j, (t, m) in self._last_seen.items()
-                  if now_s - t <= self.params.obstacle_hold_s}
+        for j, m in observations.items():
+            self._last_seen[j] = (now_s, m)
         self._last_seen = {j: v for j, v in self._last_seen.items()
                            if now_s - v[0] <= self.params.obstacle_hold_s}
-        merged.update({j: v for j, v in observations.items() if _finite_pair(v) is not None})
-        return merged
+        return {j: m for j, (_, m) in self._last_seen.items()}
 
     def _push(self, heading_rad: float | None) -> tuple[float, float]:
         """The integral's steady push in the body frame now (zero without a heading)."""
@@ -828,6 +828,7 @@ class FormationController:
         astern), for the search memory's dead reckoning; None counts as 0."""
         p = self.params
         own = self.gains.boat_id
+        observations = self._valid(observations)
         if self._started_s is None:
             self._started_s = now_s
         law, used = formation_velocity(self.gains, observations, p, self.scale(now_s))

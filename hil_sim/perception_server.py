@@ -4,11 +4,18 @@ a non-blocking TCP server that sends packets to every connected client.
 The runner sends a packet before the MAVLink telemetry of the same instant; a
 boat process drains this socket at each control tick before it computes, so the
 records it uses at a tick never depend on how the two sockets' data happened to
-be scheduled."""
+be scheduled. "Sent" means in the boat's socket, not only in ours: a camera
+frame is larger than what TCP puts in flight at once, and its tail would wait in
+this end's send queue while the boat ticked on the instant's telemetry without
+it. So a send waits until the kernel's send queue of every client is empty
+(every byte acknowledged, i.e. in the boat's receive buffer), up to `wait_s`."""
 from __future__ import annotations
 
+import fcntl
 import select
 import socket
+import struct
+import termios
 import time
 
 from onboard.perception.wire import encode_packet
@@ -16,6 +23,29 @@ from onboard.perception.wire import encode_packet
 # A client that cannot keep up (not reading) is dropped rather than let the
 # simulator's memory grow without bound.
 MAX_BUFFERED_BYTES = 32 << 20
+
+
+# How often to look at a send queue that still holds bytes: the reader is a
+# process on this machine, so the queue empties within a scheduler slice or two.
+_QUEUE_POLL_S = 0.0002
+
+
+def _unsent_bytes(sock: socket.socket) -> int:
+    """Bytes in the socket's send queue not yet acknowledged by the peer (Linux
+    SIOCOUTQ); 0 where the ioctl is not there, which keeps the old behaviour."""
+    try:
+        return struct.unpack("i", fcntl.ioctl(sock.fileno(), termios.TIOCOUTQ, b"\0\0\0\0"))[0]
+    except OSError:
+        return 0
+
+
+def _wait_until_taken(sock: socket.socket, deadline: float) -> bool:
+    """Wait until the peer has every byte sent so far (False at the deadline)."""
+    while _unsent_bytes(sock) > 0:
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(_QUEUE_POLL_S)
+    return True
 
 
 class PerceptionServer:
@@ -29,6 +59,7 @@ class PerceptionServer:
         self._listener.setblocking(False)
         self._clients: list[tuple[socket.socket, bytearray]] = []
         self.packets_sent = 0
+        self.unconfirmed_sends = 0      # sends whose bytes were not all taken within wait_s
         self._next_accept_wall = 0.0
 
     @property
@@ -89,6 +120,8 @@ class PerceptionServer:
             if len(pending) > MAX_BUFFERED_BYTES:
                 client.close()
                 continue
+            if wait_s > 0 and not pending and not _wait_until_taken(client, deadline):
+                self.unconfirmed_sends += 1
             alive.append((client, pending))
         self._clients = alive
 

@@ -31,6 +31,7 @@ import sys
 from pathlib import Path
 
 DEFAULT_SCENARIOS = ("raft-2x3", "x-5", "dock", "line")
+RECORD_FILE = "record.json"       # where a record was made from (its checkout's folder)
 
 # Keys whose values depend on the machine and the hour, not on the run.
 VOLATILE_KEYS = frozenset({
@@ -42,23 +43,34 @@ VOLATILE_KEYS = frozenset({
 })
 
 
-def _normalise(value, run_dir: str):
-    """The record without its volatile keys and with the run folder taken out of paths."""
+def _normalise(value, roots: dict[str, str]):
+    """The record without its volatile keys, and with the run folder and the
+    checkout that ran it taken out of paths."""
     if isinstance(value, dict):
-        return {k: _normalise(v, run_dir) for k, v in value.items() if k not in VOLATILE_KEYS}
+        return {k: _normalise(v, roots) for k, v in value.items() if k not in VOLATILE_KEYS}
     if isinstance(value, list):
-        return [_normalise(v, run_dir) for v in value]
-    if isinstance(value, str) and run_dir in value:
-        return value.replace(run_dir, "<run>")
+        return [_normalise(v, roots) for v in value]
+    if isinstance(value, str):
+        for root, name in roots.items():
+            value = value.replace(root, name)
     return value
 
 
-def _records(path: Path, run_dir: str) -> list:
+def _roots(record_dir: Path, run_dir: Path) -> dict[str, str]:
+    roots = {str(run_dir.resolve()): "<run>"}
+    try:
+        roots[json.loads((record_dir / RECORD_FILE).read_text())["checkout"]] = "<checkout>"
+    except (OSError, ValueError, KeyError):
+        pass
+    return roots
+
+
+def _records(path: Path, roots: dict[str, str]) -> list:
     records = []
     with path.open(encoding="utf-8") as handle:
         for number, line in enumerate(handle, 1):
             try:
-                records.append(_normalise(json.loads(line), run_dir))
+                records.append(_normalise(json.loads(line), roots))
             except json.JSONDecodeError:
                 records.append({"<unreadable line>": number})
     return records
@@ -94,8 +106,8 @@ def compare_logs(before: Path, after: Path) -> list[str]:
     if names_before != names_after:
         problems.append(f"{after.name}: log files differ: {names_before} before, {names_after} after")
     for name in sorted(set(names_before) & set(names_after)):
-        a = _records(before / name, str(before.resolve()))
-        b = _records(after / name, str(after.resolve()))
+        a = _records(before / name, _roots(before.parent, before))
+        b = _records(after / name, _roots(after.parent, after))
         for line, (x, y) in enumerate(zip(a, b), 1):
             found = _first_difference(x, y)
             if found:
@@ -116,6 +128,7 @@ def _lockstep_timeouts(run: Path) -> int | None:
 
 def record(out: Path, scenarios: list[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
+    (out / RECORD_FILE).write_text(json.dumps({"checkout": os.getcwd(), "scenarios": scenarios}))
     for name in scenarios:
         run_dir = (out / name).resolve()
         print(f"behaviour_check: {name} -> {run_dir}", flush=True)

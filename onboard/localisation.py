@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from onboard.angles import wrap_pi
 from onboard.control.own_state import OwnState
 from onboard.estimation import (EkfConfig, EkfEstimate, EwmaBaseline, EwmaConfig, EwmaEstimate,
                                 OwnStateEKF, own_state_from_ekf)
@@ -55,14 +56,6 @@ from onboard.perception.wire import Packet
 # A cube_relative covariance is floored at (1 cm)^2 per axis after the compass
 # part is taken out (the fix's own floor, FixNoiseModel.min_position_sd_m).
 _MIN_RELATIVE_VAR_M2 = 1e-4
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Wrap to (-pi, pi] (the team convention)."""
-    wrapped = math.fmod(angle_rad + math.pi, 2.0 * math.pi)
-    if wrapped <= 0.0:
-        wrapped += 2.0 * math.pi
-    return wrapped - math.pi
 
 
 class AttitudeHistory:

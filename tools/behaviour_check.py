@@ -73,7 +73,27 @@ def _records(path: Path, roots: dict[str, str]) -> list:
                 records.append(_normalise(json.loads(line), roots))
             except json.JSONDecodeError:
                 records.append({"<unreadable line>": number})
-    return records
+    return _without_teardown_races(records)
+
+
+def _without_teardown_races(records: list) -> list:
+    """A boat log's records after its last control tick are written while the
+    simulator shuts down: whether the perception stream was seen to close, and how
+    ("closed" or "reset"), and whether it reconnected before the boat stopped, is
+    wall-clock timing. Of them only the shutdown record is compared, without its
+    connection count."""
+    last_tick = max((i for i, r in enumerate(records) if isinstance(r, dict) and r.get("type") == "tick"),
+                    default=None)
+    if last_tick is None:
+        return records
+    tail = []
+    for record in records[last_tick + 1:]:
+        if isinstance(record, dict) and str(record.get("event", "")).startswith("perception_"):
+            continue
+        if isinstance(record, dict) and record.get("event") == "shutdown":
+            record = {k: v for k, v in record.items() if k != "perception_connects"}
+        tail.append(record)
+    return records[:last_tick + 1] + tail
 
 
 def _first_difference(a, b, where: str = "") -> str | None:

@@ -10,19 +10,13 @@ from __future__ import annotations
 
 import math
 
+from onboard.angles import wrap_pi  # noqa: F401  (the emulator's modules take it from here)
+
 from .params import ParamTable
 
 AR_ATTCONTROL_TIMEOUT_S = 0.2      # AR_ATTCONTROL_TIMEOUT_MS 200
 AR_ATTCONTROL_STEER_SPEED_MIN = 1.0
 GRAVITY_MSS = 9.80665
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Wrap to (-pi, pi]."""
-    a = math.fmod(angle_rad + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
 
 
 def _lpf_alpha(dt_s: float, cutoff_hz: float) -> float:

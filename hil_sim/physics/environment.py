@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from hil_sim.physics.hull import HullModel
+from onboard.angles import wrap_pi
 
 GRAVITY_MPS2 = 9.80665
 
@@ -223,7 +224,7 @@ class Environment:
     def wind_speed_from(self, t_s: float) -> tuple[float, float]:
         """(speed_mps, from_rad) of the wind at t_s, gusts included."""
         speed, towards = self._wind_speed_towards(t_s)
-        return speed, _wrap(towards - math.pi)
+        return speed, wrap_pi(towards - math.pi)
 
     def _wind_speed_towards(self, t_s: float) -> tuple[float, float]:
         cfg = self.config
@@ -465,8 +466,3 @@ class _GaussMarkov:
             x.append(self.a * x[-1] + self.b * self._normal())
         frac = pos - k
         return x[k] + frac * (x[k + 1] - x[k])
-
-
-def _wrap(angle_rad: float) -> float:
-    a = math.remainder(angle_rad, 2.0 * math.pi)
-    return math.pi if a == -math.pi else a

@@ -17,14 +17,9 @@ from hil_sim.physics.environment import BoundEnvironment, Environment
 from hil_sim.physics.hull import BoatModel
 from hil_sim.physics.thrusters import shaft_setpoint_rev_s, step_pod_angle_rad
 from hil_sim.truth import VehicleTruth
+from onboard.angles import wrap_pi
 
 TWO_PI = 2.0 * math.pi
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Wrap to (-pi, pi]."""
-    a = math.remainder(angle_rad, TWO_PI)
-    return math.pi if a == -math.pi else a
 
 
 class Vessel:

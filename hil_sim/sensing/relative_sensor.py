@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from onboard.angles import wrap_pi_array
+
 
 @dataclass(frozen=True)
 class CameraFov:
@@ -118,7 +120,7 @@ class RelativeSensor:
         np.fill_diagonal(visible, False)
         in_view = np.zeros_like(visible)
         for camera in cfg.cameras:
-            off_axis = _wrap_pi(bearing - math.radians(camera.yaw_deg))
+            off_axis = wrap_pi_array(bearing - math.radians(camera.yaw_deg))
             in_view |= np.abs(off_axis) <= math.radians(camera.hfov_deg) / 2
         visible &= in_view
         visible &= ~self._occluded(distance, bearing)
@@ -146,7 +148,7 @@ class RelativeSensor:
         radius = self.config.hull_radius_m
         with np.errstate(divide="ignore", invalid="ignore"):
             half_width = np.arcsin(np.clip(radius / np.maximum(distance, 1e-9), 0.0, 1.0))  # [i, k]
-        separation = np.abs(_wrap_pi(bearing[:, :, None] - bearing[:, None, :]))  # [i, j, k]
+        separation = np.abs(wrap_pi_array(bearing[:, :, None] - bearing[:, None, :]))  # [i, j, k]
         nearer = distance[:, None, :] < distance[:, :, None]                                   # d_ik < d_ij
         blocks = nearer & (separation < half_width[:, None, :])
         n = distance.shape[0]
@@ -154,12 +156,6 @@ class RelativeSensor:
         blocks[idx, :, idx] = False          # an observer does not hide things from itself
         blocks[:, idx, idx] = False          # nor does a boat hide itself
         return blocks.any(axis=2)
-
-
-def _wrap_pi(angle_rad: np.ndarray) -> np.ndarray:
-    """Angles into [-pi, pi): a modulo, not a complex exponential, because the
-    occlusion test wraps n^3 of them at every sensing instant."""
-    return np.mod(angle_rad + math.pi, 2.0 * math.pi) - math.pi
 
 
 def detection_probability(distance_m: np.ndarray, cfg: RelativeSensorConfig) -> np.ndarray:

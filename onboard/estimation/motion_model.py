@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from onboard.angles import wrap_pi  # noqa: F401  (the measurement models use it)
+
 from .config import EkfConfig
 
 N, E, PSI, U, V, R = range(6)
@@ -80,14 +82,6 @@ class MotionInput:
 
 
 NO_INPUT = MotionInput()
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Scalar wrap to (-pi, pi] (the same convention as onboard.mission.geometry)."""
-    wrapped = math.fmod(angle_rad + math.pi, 2.0 * math.pi)
-    if wrapped <= 0.0:
-        wrapped += 2.0 * math.pi
-    return wrapped - math.pi
 
 
 def velocity_over_ground(x: np.ndarray, layout: StateLayout) -> tuple[float, float]:

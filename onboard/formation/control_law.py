@@ -134,6 +134,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
+from onboard.angles import wrap_pi
 from onboard.formation.gain_design import GainDesign
 from onboard.formation.search import NeighbourMemory, body_to_compass, compass_to_body
 from onboard.formation.shapes import Shape
@@ -338,14 +339,6 @@ def plane_to_body(c: complex) -> tuple[float, float]:
     return (c.real, -c.imag)
 
 
-def _wrap(angle: float) -> float:
-    """Wrap to (-pi, pi]."""
-    a = math.fmod(angle + math.pi, 2 * math.pi)
-    if a <= 0:
-        a += 2 * math.pi
-    return a - math.pi
-
-
 def linear_fade(value: float, zero_at: float, full_at: float) -> float:
     """0 at or beyond zero_at, 1 at or beyond full_at (either side of it), linear
     between: how much of the cruise applies by fit residual or by coverage."""
@@ -496,7 +489,7 @@ def collision_cones(observations: Observations, params: ControlParams,
 
 
 def _inside(angle: float, cones: list[tuple[float, float]]) -> bool:
-    return any(abs(_wrap(angle - c)) < half for c, half in cones)
+    return any(abs(wrap_pi(angle - c)) < half for c, half in cones)
 
 
 def _nearest_free(theta: float, cones: list[tuple[float, float]], limit_rad: float):
@@ -507,7 +500,7 @@ def _nearest_free(theta: float, cones: list[tuple[float, float]], limit_rad: flo
         for edge in (c + half + EDGE_MARGIN_RAD, c - half - EDGE_MARGIN_RAD):
             if _inside(edge, cones):
                 continue
-            offset = _wrap(edge - theta)
+            offset = wrap_pi(edge - theta)
             if abs(offset) >= limit_rad:
                 continue
             key = (round(abs(offset), 9), 0 if offset >= 0 else 1)
@@ -635,7 +628,7 @@ def boat_command(velocity_body: tuple[float, float], observations: Observations,
         return FormationCommand(0.0, 0.0, mode, (0.0, 0.0))
     theta = math.atan2(vy, vx)
     aim = theta if axis_body is None or axis_body == (0.0, 0.0) else math.atan2(axis_body[1], axis_body[0])
-    heading_rel = _wrap(aim - math.pi) if reversing else aim
+    heading_rel = wrap_pi(aim - math.pi) if reversing else aim
     # The component of the velocity along the boat's axis. Ahead only, unless the boat
     # may back (then signed, whichever end the heading loop brings to the velocity).
     along = speed * math.cos(theta)

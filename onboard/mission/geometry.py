@@ -4,14 +4,7 @@ from __future__ import annotations
 
 import math
 
-
-def wrap_pi(angle_rad: float) -> float:
-    """Wrap to (-pi, pi]. The half-open side matters only at exactly +-pi, where
-    we pick +pi so that a heading of 'south' has one representation."""
-    wrapped = math.fmod(angle_rad + math.pi, 2.0 * math.pi)
-    if wrapped <= 0.0:
-        wrapped += 2.0 * math.pi
-    return wrapped - math.pi
+from onboard.angles import wrap_pi  # noqa: F401  (the geometry of missions uses it)
 
 
 def bearing_rad(from_ne: tuple[float, float], to_ne: tuple[float, float]) -> float:

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from onboard.angles import wrap_pi  # noqa: F401  (re-exported for the pose code)
+
 
 def rot_x(angle_rad: float) -> np.ndarray:
     c, s = math.cos(angle_rad), math.sin(angle_rad)
@@ -51,14 +53,6 @@ def yaw_pitch_roll(R_parent_child: np.ndarray) -> tuple[float, float, float]:
     yaw = math.atan2(R[1, 0], R[0, 0])
     roll = math.atan2(R[2, 1], R[2, 2])
     return yaw, pitch, roll
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Wrap to (-pi, pi]."""
-    a = math.fmod(angle_rad + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
 
 
 # A camera-forward frame (x along the optical axis, y right, z down: a body-like

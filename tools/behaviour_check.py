@@ -1,10 +1,11 @@
 """Check that a change left the simulated runs exactly as they were.
 
     python tools/behaviour_check.py record DIR [--scenarios raft-2x3,x-5,dock,line]
+                                           [--seed N] [--duration S]
     python tools/behaviour_check.py compare BEFORE AFTER
 
 `record` runs `scarab swarm NAME --speed max --no-plots` for each scenario (its
-own seed) into DIR/NAME, with the code of the checkout it is run from (the
+own seed unless --seed; to its end unless --duration) into DIR/NAME, with the code of the checkout it is run from (the
 working directory comes first on the import path, so a second git worktree can
 record the code before a change while this one holds the code after it).
 
@@ -146,16 +147,19 @@ def _lockstep_timeouts(run: Path) -> int | None:
         return None
 
 
-def record(out: Path, scenarios: list[str]) -> int:
+def record(out: Path, scenarios: list[str], seed: int | None = None, duration_s: float | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
-    (out / RECORD_FILE).write_text(json.dumps({"checkout": os.getcwd(), "scenarios": scenarios}))
+    (out / RECORD_FILE).write_text(json.dumps({"checkout": os.getcwd(), "scenarios": scenarios,
+                                               "seed": seed, "duration_s": duration_s}))
+    extra = ([] if seed is None else ["--seed", str(seed)]) + ([] if duration_s is None else
+                                                               ["--duration", f"{duration_s:g}"])
     for name in scenarios:
         run_dir = (out / name).resolve()
         print(f"behaviour_check: {name} -> {run_dir}", flush=True)
         # The working directory first on the path: this checkout's code, not the installed one.
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [os.getcwd(), os.environ.get("PYTHONPATH")])))
         result = subprocess.run([sys.executable, "-m", "onboard.cli", "swarm", name, "--out", str(run_dir),
-                                 "--speed", "max", "--no-plots"], env=env, stdout=subprocess.DEVNULL)
+                                 "--speed", "max", "--no-plots", *extra], env=env, stdout=subprocess.DEVNULL)
         if result.returncode != 0:
             print(f"behaviour_check: {name} failed (exit {result.returncode})", file=sys.stderr)
             return 2
@@ -191,12 +195,14 @@ def main(argv: list[str] | None = None) -> int:
     rec = sub.add_parser("record", help="run the scenarios into DIR")
     rec.add_argument("dir")
     rec.add_argument("--scenarios", default=",".join(DEFAULT_SCENARIOS))
+    rec.add_argument("--seed", type=int, default=None, help="every scenario with this seed")
+    rec.add_argument("--duration", type=float, default=None, help="sim seconds to run at most")
     cmp_ = sub.add_parser("compare", help="compare two records")
     cmp_.add_argument("before")
     cmp_.add_argument("after")
     args = parser.parse_args(argv)
     if args.action == "record":
-        return record(Path(args.dir), [s for s in args.scenarios.split(",") if s])
+        return record(Path(args.dir), [s for s in args.scenarios.split(",") if s], args.seed, args.duration)
     return compare(Path(args.before), Path(args.after))
 
 

@@ -118,6 +118,12 @@ class FrontEndCounters:
     detect_ms_total: float = 0.0
     per_camera: dict[str, int] = field(default_factory=dict)
 
+    def summary(self) -> dict:
+        """The counters as the boat log's shutdown record gives them."""
+        return dict(frames=self.frames, bad_frames=self.bad_frames, frames_without_attitude=self.no_attitude,
+                    cube_fixes=self.cube_fixes, neighbour_records_from_frames=self.neighbour_records,
+                    detect_ms_mean=round(self.detect_ms_total / max(1, self.frames - self.bad_frames), 2))
+
 
 @dataclass(frozen=True)
 class FrameResult:

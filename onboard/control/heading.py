@@ -11,7 +11,7 @@ increases), which is what ArduPilot Rover does with steering PWM above trim.
 """
 from __future__ import annotations
 
-from onboard.config import HeadingControlConfig
+from onboard.control.config import HeadingControlConfig
 from onboard.control.pid import ClampedIntegrator, clamp
 from onboard.mission.geometry import wrap_pi
 

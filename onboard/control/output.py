@@ -14,7 +14,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from onboard.config import ControlConfig, RcOutputConfig
+from onboard.boat_log import log_value
+from onboard.control.config import ControlConfig, RcOutputConfig
 from onboard.control.heading import HeadingController
 from onboard.control.own_state import AttitudeState, OwnState
 from onboard.control.pid import clamp
@@ -34,12 +35,21 @@ class RcOverrideCommand:
     throttle_pwm_us: int
     released: bool = False
 
+    def log_fields(self) -> dict:
+        return dict(steering=log_value(self.steering), throttle=log_value(self.throttle),
+                    steering_pwm_us=0 if self.released else self.steering_pwm_us,
+                    throttle_pwm_us=0 if self.released else self.throttle_pwm_us,
+                    rc_released=self.released)
+
 
 @dataclass(frozen=True, slots=True)
 class VelocityCommand:
     """Velocity over ground wanted from the autopilot, local NED."""
     vel_north_mps: float
     vel_east_mps: float
+
+    def log_fields(self) -> dict:
+        return dict(vel_cmd_north_mps=log_value(self.vel_north_mps), vel_cmd_east_mps=log_value(self.vel_east_mps))
 
 
 Command = RcOverrideCommand | VelocityCommand
@@ -156,3 +166,22 @@ def make_output(output_mode: str, cfg: ControlConfig) -> SteerThrottleOutput | G
     if output_mode == "guided":
         return GuidedOutput(cfg)
     raise ValueError(f"unknown output mode {output_mode!r}")
+
+
+def tick_command(output: SteerThrottleOutput | GuidedOutput, ready: bool, guidance, state, dt_s: float,
+                 released: bool, open_loop_speed: bool) -> Command:
+    """The command of a control tick: the mission's guidance (onboard/mission/base.py
+    `Guidance`) through the controllers when the boat is ready (in control, state
+    fresh) and the guidance active; neutral when there is nothing to do; released
+    when a person has taken the boat over. `open_loop_speed`: the state has no speed
+    over ground (no GPS), so the throttle comes from the feed-forward map alone."""
+    if ready:
+        if guidance is not None and guidance.active:
+            if open_loop_speed:
+                return output.command_open_loop_speed(guidance.heading_cmd_rad, guidance.speed_cmd_mps,
+                                                      state, dt_s)
+            return output.command(guidance.heading_cmd_rad, guidance.speed_cmd_mps, state, dt_s)
+        return output.neutral()
+    if released:
+        return output.release()
+    return output.neutral()

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from onboard.config import SpeedControlConfig
+from onboard.control.config import SpeedControlConfig
 from onboard.control.pid import ClampedIntegrator, clamp
 
 

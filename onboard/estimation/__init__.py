@@ -1,6 +1,6 @@
 """Own-state estimation: the EKF (filterpy) that fuses IMU, GPS and cube fixes,
 and the paper's EWMA baseline. Pure code; see docs/estimation.md."""
-from .config import (CubeNoiseConfig, EkfConfig, EwmaConfig, GateConfig, GpsNoiseConfig,
+from .config import (CubeNoiseConfig, EkfConfig, EstimationConfig, EwmaConfig, GateConfig, GpsNoiseConfig,
                      ImuNoiseConfig, InitConfig, MotionModelConfig, ProcessNoiseConfig)
 from .ekf import (ACCEPTED, INITIALIZED, NOT_INITIALIZED, REJECTED, RESET, TOO_OLD,
                   EkfEstimate, KindStats, OwnStateEKF)
@@ -11,7 +11,7 @@ from .motion_model import MotionInput
 from .own_state_adapter import own_state_from_ekf
 
 __all__ = [
-    "CubeNoiseConfig", "EkfConfig", "EwmaConfig", "GateConfig", "GpsNoiseConfig",
+    "CubeNoiseConfig", "EkfConfig", "EstimationConfig", "EwmaConfig", "GateConfig", "GpsNoiseConfig",
     "ImuNoiseConfig", "InitConfig", "MotionModelConfig", "ProcessNoiseConfig",
     "ACCEPTED", "INITIALIZED", "NOT_INITIALIZED", "REJECTED", "RESET", "TOO_OLD",
     "EkfEstimate", "KindStats", "OwnStateEKF", "EwmaBaseline", "EwmaEstimate",

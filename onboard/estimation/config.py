@@ -294,3 +294,12 @@ class EwmaConfig:
         _check(self, "alpha", isinstance(self.alpha, (int, float)) and 0.0 < self.alpha <= 1.0,
                "in (0, 1]")
         _positive(self, "max_age_s", "cube_weight")
+
+
+@dataclass(frozen=True, slots=True)
+class EstimationConfig:
+    """`estimation:` - the own-state EKF and the paper's EWMA baseline beside it
+    (onboard/localisation.py), for the missions that localise themselves."""
+    ekf: EkfConfig = field(default_factory=EkfConfig)
+    ewma: EwmaConfig = field(default_factory=EwmaConfig)
+    gps_only_baseline: bool = True     # also run the EKF on IMU + GPS alone, for comparison (logged)

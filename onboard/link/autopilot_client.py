@@ -5,9 +5,12 @@ Two clocks, each for its own job (DESIGN.md "Time"):
 - autopilot time (boat clock, onboard/clock.py) for everything on the control
   tick: the command, the heartbeat while ticking, mode/arm retries. Under the
   simulator's lockstep these then happen at the same simulated instants every run.
-- wall time only to supervise the link: "no HEARTBEAT for heartbeat_timeout_s
-  seconds" is about the radio/cable, which lives in wall time, and when the link
-  is down there is no autopilot time at all.
+- wall time only to supervise the link: "nothing heard from the autopilot for
+  heartbeat_timeout_s seconds" is about the radio/cable, which lives in wall
+  time, and when the link is down there is no autopilot time at all. The
+  silence counts from the later of the last message and the end of our last
+  control tick: time the boat spent computing is not time it was listening, and
+  under the simulator's lockstep the autopilot answers only once the boat has.
 
 Control policy. The boat process claims the autopilot (wanted mode, armed) at
 start, after the link comes back, and after any silence of more than
@@ -26,7 +29,7 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from onboard.config import BoatConfig
+from onboard.link.config import AutopilotConfig
 from onboard.control.output import Command, RcOverrideCommand, VelocityCommand
 from onboard.link.mavlink_connection import MavlinkConnection
 
@@ -99,16 +102,25 @@ class _Backoff:
 
 class AutopilotClient:
     """`emit(event, message, **fields)` receives every event worth logging; `message`
-    (or None) is a sentence for the person watching the status lines."""
+    (or None) is a sentence for the person watching the status lines.
 
-    def __init__(self, cfg: BoatConfig, conn: MavlinkConnection,
-                 emit: Callable[..., None], wall_clock: Callable[[], float] = time.monotonic):
-        self.cfg = cfg
-        self.ap = cfg.autopilot
+    `steering_telemetry` are the messages the mission's control tick reads (asked
+    for at autopilot.stream_rate_hz; a formation boat has no GPS, so it must not keep
+    asking for the LOCAL_POSITION_NED that never comes); `extra_streams_hz` are
+    more messages at set rates (MAVLink message id -> Hz)."""
+
+    def __init__(self, autopilot: AutopilotConfig, output_mode: str, conn: MavlinkConnection,
+                 emit: Callable[..., None], wall_clock: Callable[[], float] = time.monotonic, *,
+                 steering_telemetry: tuple[str, ...] = ("ATTITUDE", "LOCAL_POSITION_NED"),
+                 extra_streams_hz: dict[int, float] | None = None):
+        self.ap = autopilot
+        self.output_mode = output_mode
         self.conn = conn
         self.emit = emit
         self.wall = wall_clock
-        self.wanted_mode = WANTED_MODE[cfg.output_mode]
+        self.wanted_mode = WANTED_MODE[output_mode]
+        self._steering_telemetry = tuple(steering_telemetry)
+        self.extra_streams_hz = dict(extra_streams_hz or {})
 
         self.link = "waiting"            # waiting | up | lost
         self.started_wall = wall_clock()
@@ -154,14 +166,23 @@ class AutopilotClient:
         return msg.get_srcSystem() == self.ap.system_id and msg.get_srcComponent() == self.ap.component_id
 
     # ------------------------------------------------------------------ receiving
+    def silence_s(self, now: float) -> float | None:
+        """How long we have been waiting for the autopilot (None: never heard it)."""
+        if self.last_message_wall is None:
+            return None
+        since = self.last_message_wall if self.last_tick_wall is None else max(self.last_message_wall,
+                                                                               self.last_tick_wall)
+        return now - since
+
     def handle_message(self, msg) -> None:
         """Every message from the autopilot (already filtered by system/component id)."""
         now = self.wall()
+        silence = self.silence_s(now)
         self.last_message_wall = now
         kind = msg.get_type()
         self.seen_types.add(kind)
         if kind == "HEARTBEAT":
-            self._on_heartbeat(msg, now)
+            self._on_heartbeat(msg, now, hiccup=silence is not None and silence > _HICCUP_S)
         elif kind == "COMMAND_ACK":
             self._on_ack(msg)
         elif kind == "STATUSTEXT":
@@ -171,8 +192,7 @@ class AutopilotClient:
         """STATUSTEXT from other components of the autopilot's system (e.g. a GPS)."""
         self._on_statustext(msg, self.wall())
 
-    def _on_heartbeat(self, msg, now: float) -> None:
-        hiccup = self.last_heartbeat_wall is not None and now - self.last_heartbeat_wall > _HICCUP_S
+    def _on_heartbeat(self, msg, now: float, hiccup: bool) -> None:
         self.last_heartbeat_wall = now
         kind = (msg.type, msg.autopilot)
         if kind != self.autopilot_type:
@@ -254,14 +274,15 @@ class AutopilotClient:
     def _check_control(self) -> None:
         ok_mode = self.mode == self.wanted_mode
         ok = self.link == "up" and ok_mode and bool(self.armed)
+        if ok:
+            self.claiming = False         # nothing to claim: we have it
         if ok and not self.in_control:
             self.in_control = True
-            self.claiming = False
             self.released = False
             self._mode_backoff.reset()
             self._arm_backoff.reset()
             self.emit("in_control", f"in control: {self.mode_name}, armed; sending "
-                      f"{self.cfg.output_mode} commands", mode=self.mode_name)
+                      f"{self.output_mode} commands", mode=self.mode_name)
         elif not ok and self.in_control:
             self.in_control = False
             if self.link == "up" and not self.claiming:
@@ -312,16 +333,17 @@ class AutopilotClient:
                           f"(waited {waited:.0f} s{refused}); still trying", waited_s=round(waited, 1),
                           port_unreachable=bool(self.conn.refused))
         elif self.link == "up":
-            if self.last_heartbeat_wall is not None and now - self.last_heartbeat_wall > timeout:
+            silence = self.silence_s(now)
+            if silence is not None and silence > timeout:
                 self.link = "lost"
-                self.lost_since_wall = self.last_heartbeat_wall
+                self.lost_since_wall = self.last_message_wall
                 self._last_notice_wall = now
                 self.in_control = False
                 self.claiming = True
                 self.released = False
                 self._streams_requested_wall = None
-                self.emit("link_lost", f"autopilot link lost, retrying (no heartbeat for "
-                          f"{now - self.last_heartbeat_wall:.1f} s)", timeout_s=timeout)
+                self.emit("link_lost", f"autopilot link lost, retrying (nothing heard for "
+                          f"{silence:.1f} s)", timeout_s=timeout)
             elif self._streams_requested_wall is not None and not self.has_required_telemetry():
                 if now - self._streams_requested_wall > _STREAM_CHECK_S:
                     missing = [t for t in self.steering_telemetry() if t not in self.seen_types]
@@ -343,7 +365,7 @@ class AutopilotClient:
 
     def steering_telemetry(self) -> tuple[str, ...]:
         """The messages the control tick reads (asked for at stream_rate_hz)."""
-        return ("ATTITUDE", "LOCAL_POSITION_NED")
+        return self._steering_telemetry
 
     def has_required_telemetry(self) -> bool:
         return all(kind in self.seen_types for kind in self.steering_telemetry())
@@ -376,6 +398,8 @@ class AutopilotClient:
             self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1_000_000)
         if self._legacy_streams:
             self._send_legacy_stream_requests()
+        for msg_id, rate_hz in self.extra_streams_hz.items():
+            self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, int(round(1e6 / rate_hz)))
 
     def _send_legacy_stream_requests(self) -> None:
         rate = max(1, int(round(self.ap.stream_rate_hz)))

@@ -23,7 +23,7 @@ from typing import Callable, Iterator
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from onboard.config import parse_udp_url
+from onboard.link.config import parse_udp_url
 
 # Bundled messages are packed into datagrams of at most this size (below the
 # 1472-byte UDP payload of a 1500-byte Ethernet MTU: no IP fragmentation).

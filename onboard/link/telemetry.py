@@ -1,13 +1,13 @@
-"""Autopilot telemetry -> boat time stamps and the own-state estimate.
+"""Autopilot telemetry -> boat time stamps and the own state.
 
-For issue 2 the own state is the autopilot's own estimate (LOCAL_POSITION_NED
-for position and velocity, ATTITUDE for heading and yaw rate); this module is
-the one place that knows which MAVLink fields those are, so an EKF can take
-over by producing the same OwnState.
+The own state of a boat with GPS is the autopilot's own estimate
+(LOCAL_POSITION_NED for position and velocity, ATTITUDE for heading and yaw
+rate); this module is the one place that knows which MAVLink fields those are,
+so an estimator of the boat's own (the dock's EKF) can produce the same OwnState.
 """
 from __future__ import annotations
 
-from onboard.control.own_state import OwnState
+from onboard.control.own_state import AttitudeState, OwnState
 
 # Messages whose stamp is milliseconds since autopilot boot.
 _BOOT_MS_MESSAGES = frozenset({
@@ -18,9 +18,6 @@ _BOOT_MS_MESSAGES = frozenset({
 # time_usec may be UNIX time, SERVO_OUTPUT_RAW's is a uint32 that wraps after
 # 71 minutes: neither is used for the clock.)
 _BOOT_US_MESSAGES = frozenset({"RAW_IMU"})
-
-# What the controllers need; a control tick waits for both (onboard/clock.py).
-REQUIRED_INPUTS = ("ATTITUDE", "LOCAL_POSITION_NED")
 
 
 def message_time_ms(msg) -> int | None:
@@ -62,11 +59,13 @@ class TelemetryState:
                 self.attitude = (float(msg.yaw), float(msg.yawspeed))
                 self.attitude_ms = boat_ms
 
-    def fresh_ms(self) -> int | None:
-        """Oldest stamp among the required inputs (None until all have arrived)."""
-        if self.position_ms is None or self.attitude_ms is None:
+    def attitude_state(self) -> AttitudeState | None:
+        """Heading and yaw rate of the latest ATTITUDE: all a boat without GPS knows of
+        itself (it never reads a position: there is none)."""
+        if self.attitude is None:
             return None
-        return min(self.position_ms, self.attitude_ms)
+        heading, rate = self.attitude
+        return AttitudeState(heading_rad=heading, yaw_rate_radps=rate, time_s=self.attitude_ms / 1000.0)
 
     def own_state(self) -> OwnState | None:
         if self.position is None or self.attitude is None:

@@ -1,7 +1,7 @@
-"""The dock mission: find the docking cube, go to a stand-off point given in the
-cube's frame, and hold it against the current. Pure: no I/O; the app feeds it the
-autopilot attitude and the localiser's estimate (onboard/localisation.py) every
-control tick.
+"""Dock guidance: find the docking cube, go to a stand-off point given in the
+cube's frame, and hold it against the current. Pure: no I/O; the dock mission
+plug-in (onboard/mission/dock.py) feeds it the autopilot attitude and the
+localiser's estimate (onboard/localisation.py) every control tick.
 
 Phases (docs/docking.md):
 
@@ -48,9 +48,6 @@ from dataclasses import dataclass
 from onboard.control.own_state import AttitudeState, OwnState
 from onboard.mission.geometry import wrap_pi
 
-# What a dock tick needs from the autopilot: ATTITUDE only (there is no
-# LOCAL_POSITION_NED without GPS, so a tick must not wait for it).
-REQUIRED_TELEMETRY = ("ATTITUDE",)
 PHASES = ("search", "approach", "hold", "reacquire")
 
 
@@ -169,9 +166,7 @@ class DockStatus:
     integral_ne_mps: tuple[float, float]               # hold integral term
 
 
-class DockMission:
-    REQUIRED_TELEMETRY = REQUIRED_TELEMETRY
-
+class DockGuidance:
     def __init__(self, cfg: DockConfig):
         self.cfg = cfg
         self.target_ne = cfg.standoff_ned

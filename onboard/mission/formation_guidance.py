@@ -1,11 +1,12 @@
-"""The formation mission: hold a place in a formation from what the boat sees.
+"""Formation guidance: hold a place in a formation from what the boat sees.
+Pure; the mission plug-in around it is onboard/mission/formation.py.
 
 Each control tick it gets ONLY the boat's attitude (autopilot heading and gyro
 yaw rate) and the neighbours in view as body-frame positions {id: (x_fwd_m,
 y_stbd_m)}; there is no position, no velocity and no GPS in its inputs, so it
-cannot use them (the done-when of issue 3: the same run converges with the GPS
-off, with each boat's heading reference rotated by a random angle, and with the
-simulator's world frame shifted).
+cannot use them (tests/sim/test_swarm_formation.py: the same run converges with
+the GPS off, with each boat's heading reference rotated by a random angle, and
+with the simulator's world frame shifted).
 
 The formation law (onboard/formation/control_law.py) returns a heading change
 relative to the bow and a signed speed along it (negative: stern first). The
@@ -24,7 +25,7 @@ the map is the model's demand (`SurgeModel`): it follows the law's speed with
 time constant `speed_time_constant_s`, with quick starts and reverse thrust to
 brake, which the hull's drag alone does not give.
 
-Pure: no I/O. The app loads the gains file and builds this from it.
+Pure: no I/O. The mission plug-in builds it from the gains design its config loaded.
 """
 from __future__ import annotations
 
@@ -37,10 +38,6 @@ from onboard.formation.control_law import (ControlParams, FormationCommand, Form
                                            agent_gains, params_for_shape)
 from onboard.formation.gain_design import GainDesign
 from onboard.mission.geometry import wrap_pi
-
-# What a formation tick needs from the autopilot (onboard/clock.py tick rule): only
-# ATTITUDE. LOCAL_POSITION_NED never comes without GPS, so a tick must not wait for it.
-REQUIRED_TELEMETRY = ("ATTITUDE",)
 
 # Controller modes in which the boat is not driven at all (neutral command).
 _IDLE_MODES = frozenset({"no_neighbours"})
@@ -60,9 +57,7 @@ class FormationStatus:
     speed_estimate_mps: float | None = None   # the surge model's speed (None: no model)
 
 
-class FormationMission:
-    REQUIRED_TELEMETRY = REQUIRED_TELEMETRY
-
+class FormationGuidance:
     def __init__(self, design: GainDesign, boat_id: int,
                  control_overrides: Mapping[str, float] | None = None, reverse_thrust: bool = True):
         """reverse_thrust: whether the speed map can make reverse thrust (a negative

@@ -21,9 +21,20 @@ from __future__ import annotations
 
 import math
 
-from onboard.config import GuidanceConfig
+from dataclasses import dataclass
+
+from onboard.config_reader import setting
 from onboard.control.pid import clamp
 from onboard.mission.geometry import wrap_pi
+
+
+@dataclass(frozen=True, slots=True)
+class GuidanceConfig:
+    """`mission.guidance:`, the ILOS parameters."""
+    lookahead_m: float = setting(6.0, gt=0)             # LOS lookahead distance Delta
+    acceptance_radius_m: float = setting(3.0, gt=0)     # waypoint reached inside this radius
+    integral_gain: float = setting(0.4, ge=0)           # ILOS sigma (0 = plain LOS)
+    integral_limit_m: float = setting(4.0, ge=0)        # cap of sigma*y_int (bounds the crab angle)
 
 
 class IntegralLos:

@@ -1,5 +1,6 @@
-"""Waypoint mission: follow the polyline through the configured waypoints with
-ILOS guidance, then hold at (or stop near) the last one.
+"""Waypoint guidance: follow the polyline through the configured waypoints with
+ILOS guidance, then hold at (or stop near) the last one. Pure; the mission
+plug-in around it is onboard/mission/waypoints.py.
 
 Like ArduPilot's AUTO, the first leg starts where the boat is when the mission
 starts (unless `start_from_current_position: false`), so a boat put in the
@@ -12,16 +13,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from onboard.config import MissionConfig
 from onboard.control.own_state import OwnState
 from onboard.mission.geometry import bearing_rad, distance_m, path_frame_errors
-from onboard.mission.los import IntegralLos
+from onboard.config_reader import FieldError, setting
+from onboard.mission.los import GuidanceConfig, IntegralLos
 
 Point = tuple[float, float]
 
 
 @dataclass(frozen=True, slots=True)
-class MissionStatus:
+class WaypointStatus:
     """What the mission wants this tick, and where the boat is on it.
     `active` False means: send the neutral command (stopped or inside the hold radius)."""
     phase: str                    # "follow" | "hold" | "stopped"
@@ -50,11 +51,24 @@ def build_legs(start: Point | None, waypoints: tuple[Point, ...], acceptance_rad
     return legs
 
 
-class WaypointMission:
-    # What a tick waits for (onboard/clock.py): position and heading of the same instant.
-    REQUIRED_TELEMETRY = ("ATTITUDE", "LOCAL_POSITION_NED")
+@dataclass(frozen=True, slots=True)
+class WaypointsConfig:
+    """`mission:` of a waypoint mission (docs/boat-process.md has every key)."""
+    waypoints_ned_m: tuple[tuple[float, float], ...] = setting(min_items=1, what="north_m, east_m")
+    speed_mps: float = setting(1.5, gt=0, le=20)       # over ground along the path
+    start_from_current_position: bool = setting(True)  # first leg from where the boat is to waypoint 0
+    guidance: GuidanceConfig = GuidanceConfig()
+    at_end: str = setting("hold", choices=("hold", "stop"))
+    hold_speed_mps: float = setting(0.5, gt=0)          # to come back inside the radius when holding
 
-    def __init__(self, cfg: MissionConfig):
+    def __post_init__(self):
+        if len(self.waypoints_ned_m) < 2 and not self.start_from_current_position:
+            raise FieldError("waypoints_ned_m", "expected at least 2 waypoints when "
+                             "start_from_current_position is false (one waypoint is no line)")
+
+
+class WaypointGuidance:
+    def __init__(self, cfg: WaypointsConfig):
         self.cfg = cfg
         self.los = IntegralLos(cfg.guidance)
         self.legs: list[tuple[Point, Point]] = []
@@ -81,7 +95,7 @@ class WaypointMission:
         along, cross = path_frame_errors(a, angle, position)
         return angle, along, cross, distance_m(a, b)
 
-    def step(self, state: OwnState, dt_s: float) -> MissionStatus:
+    def step(self, state: OwnState, dt_s: float) -> WaypointStatus:
         position = (state.north_m, state.east_m)
         if not self.started:
             self.start(position)
@@ -98,13 +112,13 @@ class WaypointMission:
                     self._holding_in_radius = distance_m(position, self.final_waypoint) <= radius
                 continue
             heading_cmd = self.los.step(cross, angle, dt_s)
-            return MissionStatus("follow", True, heading_cmd, self.cfg.speed_mps, self.leg_index,
+            return WaypointStatus("follow", True, heading_cmd, self.cfg.speed_mps, self.leg_index,
                                  len(self.legs), along, cross,
                                  distance_m(position, self.legs[self.leg_index][1]),
                                  self.los.correction_m, False)
         return self._end_status(position)
 
-    def _end_status(self, position: Point) -> MissionStatus:
+    def _end_status(self, position: Point) -> WaypointStatus:
         target = self.final_waypoint
         dist = distance_m(position, target)
         if self.legs:
@@ -113,7 +127,7 @@ class WaypointMission:
             along, cross = 0.0, 0.0
         leg_count = len(self.legs)
         if self.cfg.at_end == "stop":
-            return MissionStatus("stopped", False, 0.0, 0.0, self.leg_index, leg_count, along, cross,
+            return WaypointStatus("stopped", False, 0.0, 0.0, self.leg_index, leg_count, along, cross,
                                  dist, 0.0, True)
         # Hold: drift out past the radius -> drive back slowly; stop again well inside it
         # (half the radius) so the boat does not chatter on the edge.
@@ -123,9 +137,9 @@ class WaypointMission:
         elif not self._holding_in_radius and dist <= 0.5 * radius:
             self._holding_in_radius = True
         if self._holding_in_radius:
-            return MissionStatus("hold", False, 0.0, 0.0, self.leg_index, leg_count, along, cross,
+            return WaypointStatus("hold", False, 0.0, 0.0, self.leg_index, leg_count, along, cross,
                                  dist, 0.0, True)
         heading = bearing_rad(position, target)
         speed = min(self.cfg.hold_speed_mps, self.cfg.speed_mps)
-        return MissionStatus("hold", True, heading, speed, self.leg_index, leg_count, along, cross,
+        return WaypointStatus("hold", True, heading, speed, self.leg_index, leg_count, along, cross,
                              dist, 0.0, True)

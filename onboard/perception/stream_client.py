@@ -36,7 +36,7 @@ import socket
 import time
 from typing import Callable
 
-from onboard.config import parse_tcp_url
+from onboard.perception.config import parse_tcp_url
 from onboard.perception.wire import Packet, PacketDecoder, WireError
 
 _REPEAT_S = 5.0                 # repeat "no perception stream yet" / "still lost" this often

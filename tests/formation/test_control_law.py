@@ -541,13 +541,13 @@ def test_a_boat_without_reverse_thrust_never_backs_or_counts_on_braking(design_f
     throttle: the mission then neither backs nor lets its surge model believe in
     braking it cannot do."""
     from onboard.control.own_state import AttitudeState
-    from onboard.mission.formation import FormationMission
+    from onboard.mission.formation_guidance import FormationGuidance
     design = design_for("raft-2x3")
     surge = dict(surge_drag_linear_per_s=0.18, surge_drag_quadratic_per_m=0.29)
     behind = {2: (-3.0, 0.0), 4: (-3.0, -3.0)}        # its neighbours are astern: back, if it can
     speeds = {}
     for reverse in (True, False):
-        mission = FormationMission(design, 1, surge, reverse_thrust=reverse)
+        mission = FormationGuidance(design, 1, surge, reverse_thrust=reverse)
         attitude = AttitudeState(heading_rad=0.0, yaw_rate_radps=0.0, time_s=0.0)
         speeds[reverse] = [mission.step(attitude, behind, 0.1 * k).speed_cmd_mps for k in range(30)]
         assert (mission.params.reverse_speed_mps > 0) is reverse

@@ -9,15 +9,15 @@ import math
 import pytest
 
 from onboard.control.own_state import AttitudeState, OwnState
-from onboard.mission.dock import CubePose, DockConfig, DockMission, standoff_point_ned
+from onboard.mission.dock_guidance import CubePose, DockConfig, DockGuidance, standoff_point_ned
 
 CUBE = CubePose(0.0, 0.0, math.pi)            # tag 0 looks south
 CURRENT = (0.2 * math.cos(math.radians(100)), 0.2 * math.sin(math.radians(100)))
 DT = 0.1
 
 
-def _mission(**kw) -> DockMission:
-    return DockMission(DockConfig(**{"standoff_cube_m": (5.0, 0.0), "cube": CUBE, "hold_s": 30.0, **kw}))
+def _mission(**kw) -> DockGuidance:
+    return DockGuidance(DockConfig(**{"standoff_cube_m": (5.0, 0.0), "cube": CUBE, "hold_s": 30.0, **kw}))
 
 
 def _state(n, e, h, t=0.0) -> OwnState:
@@ -65,7 +65,7 @@ def test_heading_commands_go_out_in_the_autopilots_frame_and_are_slewed():
     assert cmd[-1] == pytest.approx(0.3 + wanted)
 
 
-def _simulate(m: DockMission, start, heading, seconds, current=CURRENT, compass_offset=0.0):
+def _simulate(m: DockGuidance, start, heading, seconds, current=CURRENT, compass_offset=0.0):
     """Kinematic boat: heading lag 0.7 s (<= 1 rad/s), water speed lag 2.5 s, no sway."""
     n, e = start
     u = 0.0

@@ -121,3 +121,25 @@ def peer_summary(peer: Proc) -> dict:
         if line.startswith('{"summary"'):
             return json.loads(line)["summary"]
     raise AssertionError("peer printed no summary:\n" + "\n".join(peer.lines))
+
+
+def start_sim(port: int, *args: str, scenario: str = "line") -> Proc:
+    """`scarab sim SCENARIO` waiting for its boats, on the port block at `port`."""
+    return Proc([PYTHON, "-m", "onboard.cli", "sim", scenario, "--wait-for-boats", "--quiet",
+                 "--port-base", str(port), *args])
+
+
+def run_in_lockstep(config: Path, port: int, duration_s: float, log: Path, scenario: str = "line") -> list[dict]:
+    """The boat process against `scarab sim` at --speed max for duration_s of sim
+    time; both must stop cleanly. Returns the boat's log records."""
+    sim = start_sim(port, "--speed", "max", "--duration", f"{duration_s:g}", scenario=scenario)
+    boat = start_boat(config)
+    try:
+        sim.p.wait(timeout=90)
+    finally:
+        rc = boat.stop()
+        sim.stop()
+    assert rc == 0 and "Traceback" not in boat.stderr, boat.stderr
+    assert sim.p.returncode == 0, sim.stderr
+    return read_log(log)
+

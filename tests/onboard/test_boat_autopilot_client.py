@@ -54,7 +54,7 @@ def make(output_mode="steer_throttle"):
     events = []
     conn = Recorder()
     wall = Wall()
-    client = AutopilotClient(cfg, conn, lambda e, m=None, **f: events.append((e, m, f)), wall_clock=wall)
+    client = AutopilotClient(cfg.autopilot, cfg.output_mode, conn, lambda e, m=None, **f: events.append((e, m, f)), wall_clock=wall)
     return client, conn, wall, events
 
 

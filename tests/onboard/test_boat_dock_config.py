@@ -18,7 +18,7 @@ def dock(**mission):
 
 def test_dock_mission_with_defaults():
     cfg = config_from_mapping(dock(), "b.yaml")
-    assert cfg.is_dock and not cfg.is_formation
+    assert cfg.mission_type == "dock"
     d = cfg.mission.dock
     assert d.standoff_cube_m == (5.0, 1.0) and d.hold_s == 60.0
     assert d.cube.heading_rad == pytest.approx(math.pi / 2)
@@ -67,4 +67,4 @@ def test_bad_dock_config_names_file_and_key(data, where):
 
 def test_waypoint_boats_carry_no_vision_and_no_estimator():
     cfg = config_from_mapping({"boat_id": 1, "mission": {"waypoints_ned_m": [[10.0, 0.0]]}})
-    assert cfg.vision is None and cfg.estimation is None and not cfg.is_dock
+    assert cfg.vision is None and cfg.estimation is None and cfg.mission_type != "dock"

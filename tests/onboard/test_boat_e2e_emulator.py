@@ -3,18 +3,12 @@ ArduPilot-Rover emulator and the hydrodynamics) as separate processes over UDP."
 from __future__ import annotations
 
 import math
-import sys
 
 import pytest
 
-from boat_harness import Proc, free_udp_port, read_log, start_boat, write_config
+from boat_harness import free_udp_port, read_log, run_in_lockstep, start_boat, start_sim, write_config
 
 pytestmark = pytest.mark.timeout(120)
-
-
-def _sim(port: int, *args: str) -> Proc:
-    return Proc([sys.executable, "-m", "onboard.cli", "sim", "line", "--wait-for-boats", "--quiet",
-                 "--port-base", str(port), *args])
 
 
 def _ticks(log):
@@ -24,18 +18,9 @@ def _ticks(log):
 @pytest.mark.parametrize("output_mode", ["steer_throttle", "guided"])
 def test_line_in_lockstep_against_the_emulator(tmp_path, output_mode):
     port = free_udp_port()
-    sim = _sim(port, "--speed", "max", "--duration", "45")
-    boat = start_boat(write_config(tmp_path, port, output_mode=output_mode,
-                                   **{"mission.waypoints_ned_m": [[0, 0], [200, 0]]}))
-    try:
-        sim.p.wait(timeout=90)
-    finally:
-        rc = boat.stop()
-        sim.stop()
-    assert rc == 0 and "Traceback" not in boat.stderr, boat.stderr
-    assert sim.p.returncode == 0, sim.stderr
-    log = read_log(tmp_path / "boat.jsonl")
-    ticks = _ticks(log)
+    config = write_config(tmp_path, port, output_mode=output_mode,
+                          **{"mission.waypoints_ned_m": [[0, 0], [200, 0]]})
+    ticks = _ticks(run_in_lockstep(config, port, 45, tmp_path / "boat.jsonl"))
     wanted = "MANUAL" if output_mode == "steer_throttle" else "GUIDED"
     assert any(r["in_control"] and r["mode"] == wanted and r["armed"] for r in ticks)
     times = [round(r["t_s"] * 1000) for r in ticks]
@@ -55,7 +40,7 @@ def test_link_outage_against_the_emulator_is_survived(tmp_path):
     time (4 s wall, longer than heartbeat_timeout_s): the boat logs the loss, keeps
     running, and takes control again when the link returns."""
     port = free_udp_port()
-    sim = _sim(port, "--speed", "4", "--duration", "48", "--link-outage", "1:12:28")
+    sim = start_sim(port, "--speed", "4", "--duration", "48", "--link-outage", "1:12:28")
     boat = start_boat(write_config(tmp_path, port, **{"autopilot.heartbeat_timeout_s": 2.0,
                                                      "mission.waypoints_ned_m": [[0, 0], [200, 0]]}))
     try:

@@ -29,7 +29,7 @@ def _error(data) -> str:
 
 def test_formation_config_loads_with_defaults(gains):
     cfg = config_from_mapping(formation_config(gains, boat_id=2), "boat.yaml")
-    assert cfg.is_formation and cfg.mission.type == "formation"
+    assert cfg.mission_type == "formation"
     assert cfg.mission.gains_file == str(gains)
     assert cfg.mission.shape_name == "triangle" and cfg.mission.neighbour_ids == (1, 3)
     assert cfg.mission.control_overrides == ()

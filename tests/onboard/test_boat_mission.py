@@ -10,7 +10,7 @@ from onboard.config import config_from_mapping
 from onboard.control.own_state import OwnState
 from onboard.mission.geometry import path_frame_errors
 from onboard.mission.los import IntegralLos
-from onboard.mission.waypoints import WaypointMission, build_legs
+from onboard.mission.waypoint_guidance import WaypointGuidance, build_legs
 
 
 def _cfg(**mission):
@@ -68,7 +68,7 @@ def test_los_heading_wraps_for_a_southbound_path():
 
 def test_converges_onto_the_line_from_an_offset_start():
     cfg = _cfg(start_from_current_position=False)
-    trace = run_kinematic(WaypointMission(cfg), start=(0.0, 20.0, math.radians(90)), seconds=120)
+    trace = run_kinematic(WaypointGuidance(cfg), start=(0.0, 20.0, math.radians(90)), seconds=120)
     # Linearised ILOS + LOS has its slow mode at -U/(2*Delta) = -0.125 1/s at best
     # (critical sigma = U/4), so a 20 m offset takes about a minute to vanish.
     late = [abs(st.cross_track_m) for t, n, e, st in trace if 80 < t < 120]
@@ -82,7 +82,7 @@ def test_integral_los_cancels_a_steady_cross_current(sigma, expect_small):
     sin(atan(e/Delta)) = Vc/U, i.e. e = 6 m * tan(asin(0.2)) = 1.22 m off the line;
     ILOS learns the crab angle and brings the error to zero."""
     cfg = _cfg(guidance={"integral_gain": sigma}, start_from_current_position=False)
-    trace = run_kinematic(WaypointMission(cfg), current_ne=(0.0, 0.3), seconds=130)
+    trace = run_kinematic(WaypointGuidance(cfg), current_ne=(0.0, 0.3), seconds=130)
     late = [st.cross_track_m for t, n, e, st in trace if 60 < t < 130]
     rms = math.sqrt(sum(x * x for x in late) / len(late))
     if expect_small:
@@ -93,7 +93,7 @@ def test_integral_los_cancels_a_steady_cross_current(sigma, expect_small):
 
 def test_multi_leg_route_and_end_of_mission():
     cfg = _cfg(waypoints_ned_m=[[30, 0], [30, 30], [0, 30]], at_end="stop")
-    mission = WaypointMission(cfg)
+    mission = WaypointGuidance(cfg)
     trace = run_kinematic(mission, start=(0.0, 0.0, 0.0), seconds=150)
     legs_seen = [st.leg_index for *_, st in trace]
     assert sorted(set(legs_seen)) == [0, 1, 2]        # start->wp0, wp0->wp1, wp1->wp2
@@ -107,7 +107,7 @@ def test_multi_leg_route_and_end_of_mission():
 
 def test_hold_drives_back_when_drifted_out_of_the_radius():
     cfg = _cfg(waypoints_ned_m=[[20, 0]], at_end="hold")
-    mission = WaypointMission(cfg)
+    mission = WaypointGuidance(cfg)
     # Current pushes the boat 0.2 m/s east: it must keep coming back.
     trace = run_kinematic(mission, start=(0.0, 0.0, 0.0), current_ne=(0.0, 0.2), seconds=200)
     done = next(i for i, (*_, st) in enumerate(trace) if st.complete)
@@ -123,6 +123,6 @@ def test_build_legs_skips_degenerate_start():
 
 
 def test_single_waypoint_already_reached_completes_immediately():
-    mission = WaypointMission(_cfg(waypoints_ned_m=[[1, 0]]))
+    mission = WaypointGuidance(_cfg(waypoints_ned_m=[[1, 0]]))
     st = mission.step(_state(0.0, 0.0, 0.0), 0.1)
     assert st.complete and st.phase == "hold" and not st.active

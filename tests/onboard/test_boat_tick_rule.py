@@ -4,15 +4,17 @@ so that a burst torn by the scheduler cannot change which ATTITUDE a tick uses."
 from __future__ import annotations
 
 from onboard.clock import BoundaryInputs, ControlTicker, oldest_stamp_ms
-from onboard.mission.formation import REQUIRED_TELEMETRY as FORMATION
-from onboard.mission.waypoints import WaypointMission
+from onboard.mission.registry import mission_class
+
+FORMATION = mission_class("formation").steering_telemetry
 
 P = 100
 
 
 def test_the_missions_declare_what_they_need():
     assert FORMATION == ("ATTITUDE",)             # no GPS: never LOCAL_POSITION_NED
-    assert WaypointMission.REQUIRED_TELEMETRY == ("ATTITUDE", "LOCAL_POSITION_NED")
+    assert mission_class("dock").steering_telemetry == ("ATTITUDE",)
+    assert mission_class("waypoints").steering_telemetry == ("ATTITUDE", "LOCAL_POSITION_NED")
 
 
 def test_oldest_stamp():

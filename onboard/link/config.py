@@ -1,0 +1,52 @@
+"""The `autopilot:` section: how the boat reaches its autopilot and how it asks
+for control. Read by onboard/config_reader.py; used by the link and the client."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from onboard.config_reader import FieldError, setting
+from onboard.endpoints import split_host_port
+
+# Default autopilot port of boat i: 14550 + 10*(i-1) (DESIGN.md "Default ports").
+AUTOPILOT_PORT_BASE = 14550
+AUTOPILOT_PORT_STRIDE = 10
+
+
+def default_autopilot_url(boat_id: int) -> str:
+    return f"udpout:127.0.0.1:{AUTOPILOT_PORT_BASE + AUTOPILOT_PORT_STRIDE * (boat_id - 1)}"
+
+
+def parse_udp_url(url: str) -> tuple[str, str, int]:
+    """'udpout:127.0.0.1:14550' -> ('udpout', '127.0.0.1', 14550). Raises ValueError with the reason."""
+    try:
+        scheme, host, port = split_host_port(url, ("udpout", "udpin", "udp"), "udpout:HOST:PORT or udpin:HOST:PORT")
+    except ValueError as exc:
+        if url.split(":")[0] in ("udpout", "udpin", "udp"):
+            raise
+        raise ValueError(f"{exc} (for a serial autopilot run mavlink-router and point this at its UDP "
+                         "endpoint)") from None
+    return ("udpin" if scheme == "udp" else scheme), host, port
+
+
+@dataclass(frozen=True, slots=True)
+class AutopilotConfig:
+    # udpout:HOST:PORT (we send first) or udpin:HOST:PORT (we listen); default from the boat id
+    url: str = setting()
+    system_id: int = setting(ge=1, le=255)     # the autopilot's MAVLink system id (= boat id)
+    component_id: int = setting(1, ge=0, le=255)   # 1 = MAV_COMP_ID_AUTOPILOT1
+    heartbeat_timeout_s: float = setting(3.0, gt=0)   # wall seconds without HEARTBEAT -> link lost
+    stream_rate_hz: float = setting(20.0, gt=0, le=200)   # the telemetry the mission's tick reads
+    monitor_rate_hz: float = setting(2.0, gt=0, le=200)   # the other streams (logged, not steered on)
+    manage_mode: bool = setting(True)          # set MANUAL/GUIDED ourselves
+    auto_arm: bool = setting(True)             # arm ourselves once in the wanted mode
+    retry_initial_s: float = setting(1.0, gt=0)    # first retry delay for mode/arm/stream requests
+    retry_max_s: float = setting(8.0, gt=0)        # backoff cap
+
+    def __post_init__(self):
+        try:
+            parse_udp_url(self.url)
+        except ValueError as exc:
+            raise FieldError("url", f"{exc}, got {self.url!r}") from None
+        if self.retry_max_s < self.retry_initial_s:
+            raise FieldError("retry_max_s", f"expected a number >= {self.retry_initial_s:g}, "
+                             f"got {self.retry_max_s:g}")

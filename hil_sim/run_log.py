@@ -1,16 +1,18 @@
 """The simulator's structured run log: JSON lines, one record per boat per
 control step plus events. Metrics and plots are computed from this file alone,
 so a run can be re-analysed later. Flushed at least once per wall second so a
-crash loses at most the last second."""
+crash loses at most the last second.
+
+The log writes the records it is handed; `boat_step_record` is the one place a
+boat's step line is laid out, and `read_run_log` reads it back."""
 from __future__ import annotations
 
 import json
 import time
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, Any, Sequence
 
-if TYPE_CHECKING:
-    from hil_sim.runner import SimRunner
+from hil_sim.truth import VehicleTruth
 
 
 class RunLog:
@@ -32,33 +34,35 @@ class RunLog:
     def event(self, name: str, at_sim_time_s: float, **fields: Any) -> None:
         self.write({"event": name, "t": round(at_sim_time_s, 3), **fields})
 
-    def boats_step(self, runner: "SimRunner") -> None:
-        env = runner.environment
-        for boat in runner.boats:
-            truth = boat.truth
-            current_n, current_e = env.current_ned(truth.north_m, truth.east_m)
-            wind_n, wind_e = env.wind_ned(runner.sim_time_s)
-            self.write({
-                "t": round(runner.sim_time_s, 3),
-                "boat": boat.boat_id,
-                "north_m": round(truth.north_m, 4),
-                "east_m": round(truth.east_m, 4),
-                "heading_rad": round(truth.heading_rad, 5),
-                "surge_mps": round(truth.surge_mps, 4),
-                "sway_mps": round(truth.sway_mps, 4),
-                "yaw_rate_radps": round(truth.yaw_rate_radps, 5),
-                "thrusters": [round(c, 4) for c in boat.thruster_commands],
-                "mode": boat.autopilot.mode_name,
-                "armed": boat.autopilot.armed,
-                "attached": boat.attached,
-                "current_ned_mps": [round(current_n, 4), round(current_e, 4)],
-                "wind_ned_mps": [round(wind_n, 3), round(wind_e, 3)],
-            })
-
     def close(self) -> None:
         if not self._file.closed:
             self._file.flush()
             self._file.close()
+
+
+def boat_step_record(t_s: float, boat_id: int, truth: VehicleTruth, thrusters: Sequence[float],
+                     mode: str, armed: bool, attached: bool,
+                     current_ned_mps: tuple[float, float], wind_ned_mps: tuple[float, float]
+                     ) -> dict[str, Any]:
+    """One boat at one control step: its truth (world NED, body velocities), its
+    thruster commands in [-1, 1], its autopilot's mode and arming, whether its
+    companion is attached, and the current and wind (world NED) where it is."""
+    return {
+        "t": round(t_s, 3),
+        "boat": boat_id,
+        "north_m": round(truth.north_m, 4),
+        "east_m": round(truth.east_m, 4),
+        "heading_rad": round(truth.heading_rad, 5),
+        "surge_mps": round(truth.surge_mps, 4),
+        "sway_mps": round(truth.sway_mps, 4),
+        "yaw_rate_radps": round(truth.yaw_rate_radps, 5),
+        "thrusters": [round(c, 4) for c in thrusters],
+        "mode": mode,
+        "armed": armed,
+        "attached": attached,
+        "current_ned_mps": [round(current_ned_mps[0], 4), round(current_ned_mps[1], 4)],
+        "wind_ned_mps": [round(wind_ned_mps[0], 3), round(wind_ned_mps[1], 3)],
+    }
 
 
 def read_run_log(path: str | Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:

@@ -25,7 +25,7 @@ from hil_sim.physics.environment import Environment, environment_config_from_map
 from hil_sim.physics.thrusters import pwm_to_command
 from hil_sim.physics.vessel import Vessel
 from hil_sim.physics.hull import load_boat_model
-from hil_sim.run_log import RunLog
+from hil_sim.run_log import RunLog, boat_step_record
 from hil_sim.perception_server import PerceptionServer
 from hil_sim.scenario import BoatSpec, Scenario, autopilot_port
 from hil_sim.sensing.relative_sensor import (RelativeSensor, observations_header_json,
@@ -469,7 +469,7 @@ class SimRunner:
                 ended_by = "stopped"
                 break
             if self.log:
-                self.log.boats_step(self)
+                self._log_boat_steps()
             if on_step:
                 on_step(self)
             if self.scenario.end.when == "mission_complete" and self.mission_complete():
@@ -495,6 +495,16 @@ class SimRunner:
             if on_progress and step_index % 10 == 0:
                 on_progress(None)
         return self._summary(self.sim_time_s, time.monotonic() - wall_start, ended_by, startup_wall_s)
+
+    def _log_boat_steps(self) -> None:
+        """One run-log record per boat for the current control step."""
+        for boat in self.boats:
+            truth = boat.truth
+            self.log.write(boat_step_record(
+                self.sim_time_s, boat.boat_id, truth, boat.thruster_commands,
+                boat.autopilot.mode_name, boat.autopilot.armed, boat.attached,
+                current_ned_mps=self.environment.current_ned(truth.north_m, truth.east_m),
+                wind_ned_mps=self.environment.wind_ned(self.sim_time_s)))
 
     def _summary(self, sim_time_s: float, wall_time_s: float, ended_by: str,
                  startup_wall_s: float = 0.0) -> RunSummary:

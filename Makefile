@@ -1,8 +1,10 @@
 # The two commands of the quick start. Each creates .venv and installs the
-# project (with its test extras) when pyproject.toml is newer than the install.
+# project with every extra (simulator plots, gain design, tests, RF bus) when
+# pyproject.toml is newer than the install.
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+EXTRAS := sim,design,test,rf
 OUT ?= runs/demo
 
 .PHONY: demo test test-slow clean
@@ -12,7 +14,7 @@ $(PY):
 
 $(STAMP): pyproject.toml | $(PY)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[$(EXTRAS)]'
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -11,18 +11,6 @@ from hil_sim.progress import ProgressLine
 from hil_sim.scenario import ScenarioError, autopilot_port, load_scenario, with_fidelity
 
 
-def parse_link_outage(text: str) -> tuple[int, float, float]:
-    """`BOAT:START_S:END_S` -> (boat, start, end); scenario seconds."""
-    try:
-        boat, start, end = text.split(":")
-        parsed = int(boat), float(start), float(end)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected BOAT:START_S:END_S, got {text!r}") from None
-    if parsed[2] <= parsed[1]:
-        raise argparse.ArgumentTypeError(f"outage must end after it starts, got {text!r}")
-    return parsed
-
-
 def sim_command(args: argparse.Namespace) -> int:
     from hil_sim.runner import SimRunner
     from hil_sim.run_log import RunLog

@@ -30,6 +30,7 @@ import yaml
 
 from hil_sim.scenario import (Scenario, ScenarioError, autopilot_port, deep_merge, load_scenario,
                               with_fidelity)
+from onboard.cli import require_extra
 from onboard.perception.wire import perception_port
 
 BOAT_STOP_GRACE_S = 5.0
@@ -124,6 +125,8 @@ def swarm_command(args: argparse.Namespace) -> int:
     # ignored) or stopped by SIGTERM (systemd, CI) still shuts down in order
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
+    if not args.no_plots:
+        require_extra("sim")      # the plots: find it missing before the run, not after
     try:
         scenario = with_fidelity(load_scenario(args.scenario, seed=args.seed), args.fidelity)
     except ScenarioError as exc:
@@ -137,6 +140,7 @@ def swarm_command(args: argparse.Namespace) -> int:
         stale.unlink()
 
     if scenario.fleet is not None:
+        require_extra("design")
         from onboard.formation.gain_design import GainDesignError
         try:
             gains_path = design_fleet_gains(scenario, out_dir)

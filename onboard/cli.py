@@ -1,153 +1,195 @@
-"""`scarab`: the one console script. Subcommands import their modules lazily so
-that `scarab --help` and the boat process start fast on a small computer."""
+"""`scarab`: the one console script, and the boat's own commands (`boat`,
+`formation design`).
+
+Every top-level command is one line of pyproject.toml's entry-point group
+`scarab.commands` (`NAME = "module:function"`): the function is handed the
+subparsers and adds the parser NAME with `add_command` (or a group of actions
+with `add_group`), naming the handler that runs it. The simulator registers its
+own commands the same way, so this package never imports it. Handlers import
+their modules when they run, so that `scarab --help` and the boat process start
+fast on a small computer.
+"""
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
+from typing import Callable, Iterable
 
-_EPILOG = """\
-examples:
-  scarab swarm line --out runs/line          simulator + boat processes, metrics and plots
-  scarab sim line --speed 1                  the simulator alone (hand-started boats / HIL)
-  scarab boat --config boat.yaml             the onboard process (what systemd runs)
-  scarab formation design raft-2x3           gains for a shape, written to a file boats load
-  scarab bench swarm --out runs/bench        RTF, step latency and CPU as the swarm grows
-"""
+from onboard.distribution import command_entry_points, version_text
 
+# The module a command may find missing -> the extra that installs it.
+EXTRA_OF_MODULE = {"matplotlib": "sim", "cvxpy": "design", "clarabel": "design"}
 
-def _speed(text: str) -> float | None:
-    """`max` -> None (lockstep, as fast as possible); a number -> real-time factor."""
-    if text == "max":
-        return None
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected 'max' or a positive number, got {text!r}")
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected 'max' or a positive number, got {text!r}")
-    return value
+EXAMPLES_HEADING = "examples:\n"
+
+Handler = Callable[[argparse.Namespace], int]
 
 
-def _link_outage(text: str):
-    from hil_sim.sim_command import parse_link_outage
-    return parse_link_outage(text)
+class _HelpFormatter(argparse.HelpFormatter):
+    """Wraps descriptions to the terminal; keeps an examples block's columns."""
+
+    def _fill_text(self, text, width, indent):
+        if text.startswith(EXAMPLES_HEADING):
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
 
 
-def _build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="scarab",
-        description="SCARAB: onboard autonomy and software-in-the-loop simulation for boat swarms.",
-        epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+class CommandParser(argparse.ArgumentParser):
+    """A parser with usage examples: in its own --help, and collected into
+    `scarab --help`. Each example is (command line, what it does)."""
 
-    boat = sub.add_parser("boat", help="run the onboard process of one boat",
-                          description="The onboard process: autopilot link, estimation, "
-                          "formation/mission, heading and speed control.")
-    boat.add_argument("--config", required=True, help="boat configuration YAML")
-    boat.add_argument("--log", default=None, help="structured log (JSON lines); overrides log.path")
+    def __init__(self, *args, examples: Iterable[tuple[str, str]] = (), **kwargs):
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        self.examples = tuple(examples)
+        self._command_sets: list[argparse.Action] = []
+        if self.examples and "epilog" not in kwargs:
+            kwargs["epilog"] = examples_text(self.examples)
+        super().__init__(*args, **kwargs)
 
-    sim = sub.add_parser("sim", help="run the simulator alone (water, autopilots)",
-                         description="The simulator: hydrodynamics, wind, waves, current and one "
-                         "emulated ArduPilot Rover autopilot per boat on UDP 127.0.0.1:14550+10*(i-1).")
-    sim.add_argument("scenario", help="scenario name (e.g. line) or path to a scenario YAML")
-    sim.add_argument("--speed", type=_speed, default=1.0,
-                     help="'max' = lockstep with the boats, as fast as possible; a number = "
-                     "real-time factor, never waits for boats (default 1)")
-    sim.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
-    sim.add_argument("--out", default=None, help="folder for the simulator log (default: none)")
-    sim.add_argument("--duration", type=float, default=None, help="sim seconds to run (default: scenario)")
-    sim.add_argument("--wait-for-boats", action="store_true",
-                     help="hold time at 0 until every boat's companion has connected")
-    sim.add_argument("--port-base", type=int, default=14550, help="UDP port of boat 1 (default 14550)")
-    sim.add_argument("--quiet", action="store_true", help="no progress line")
-    sim.add_argument("--fidelity", choices=["sensor", "camera"], default=None,
-                     help="relative sensing: records from truth (sensor) or rendered frames (camera)")
-    sim.add_argument("--link-outage", action="append", default=[], metavar="BOAT:START_S:END_S",
-                     type=_link_outage, help="drop all MAVLink traffic of a boat's autopilot over a "
-                     "window of scenario time (repeatable; for link-loss tests)")
+    def add_subparsers(self, **kwargs):
+        commands = super().add_subparsers(**kwargs)
+        self._command_sets.append(commands)
+        return commands
 
-    swarm = sub.add_parser("swarm", help="simulator plus one boat process per boat; metrics and plots",
-                           description="Starts `scarab sim` and one `scarab boat` per boat as separate "
-                           "processes, shows progress, stops everything at the end or on Ctrl-C, and "
-                           "writes DIR/metrics.json, the logs and plots.")
-    swarm.add_argument("scenario", help="scenario name (e.g. line) or path to a scenario YAML")
-    swarm.add_argument("--out", required=True, help="output folder")
-    swarm.add_argument("--speed", type=_speed, default=None, help="'max' (default) or a real-time factor")
-    swarm.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
-    swarm.add_argument("--output-mode", choices=["steer_throttle", "guided"], default=None,
-                       help="override every boat's output mode")
-    swarm.add_argument("--duration", type=float, default=None, help="sim seconds to run at most")
-    swarm.add_argument("--port-base", type=int, default=14550, help="UDP port of boat 1 (default 14550)")
-    swarm.add_argument("--no-plots", action="store_true", help="skip the plots")
-    swarm.add_argument("--fidelity", choices=["sensor", "camera"], default=None,
-                       help="relative sensing: records made from truth (sensor, fast) or rendered "
-                       "frames through the real detector (camera); default: the scenario's")
+    def descendants(self) -> list["CommandParser"]:
+        """Every command parser under this one, depth first, in the order added."""
+        found = []
+        for commands in self._command_sets:
+            for child in dict.fromkeys(commands.choices.values()):
+                found.append(child)
+                found.extend(child.descendants())
+        return found
 
-    bench = sub.add_parser("bench", help="benchmarks (tables and JSON)")
-    bsub = bench.add_subparsers(dest="bench_command", metavar="BENCHMARK")
-    bench_swarm = bsub.add_parser("swarm", help="RTF, control step latency and CPU per boat as the swarm grows",
-                                  description="Runs `scarab swarm` at --speed max for 1, 6, 9 and 25 boats "
-                                  "and writes DIR/swarm.json.")
-    bench_swarm.add_argument("--out", required=True, help="output folder")
-    bench_swarm.add_argument("--sizes", default="1,6,9,25", help="swarm sizes (default 1,6,9,25)")
-    bench_swarm.add_argument("--duration", type=float, default=60.0, help="sim seconds per size (default 60)")
-    bench_swarm.add_argument("--port-base", type=int, default=14550, help="UDP port of boat 1")
-    bench_tags = bsub.add_parser("tags", help="AprilTag detection and pose accuracy against range and angle",
-                                 description="Renders the docking cube's tags at 2-40 m and 0/45 degrees on "
-                                 "the default camera, runs both detectors and writes DIR/tags.json.")
-    bench_tags.add_argument("--out", required=True, help="output folder")
-    bench_tags.add_argument("--quick", action="store_true", help="few frames per cell (a smoke run)")
 
-    formation = sub.add_parser("formation", help="formation tools")
-    fsub = formation.add_subparsers(dest="formation_command", metavar="ACTION")
-    design = fsub.add_parser("design", help="design the gains of a shape and sensing graph")
-    design.add_argument("shape", help="shape name (e.g. raft-2x3) or path to a shape YAML")
-    design.add_argument("--out", default=None, help="gains file to write")
+def examples_text(examples: Iterable[tuple[str, str]]) -> str:
+    examples = list(examples)
+    width = max(len(line) for line, _ in examples)
+    return EXAMPLES_HEADING + "\n".join(f"  {line:<{width}}  {what}" for line, what in examples)
+
+
+def add_command(subparsers, name: str, run: Handler, *, help: str, description: str | None = None,
+                examples: Iterable[tuple[str, str]] = ()) -> CommandParser:
+    """The parser of one command; `run(args)` returns the exit code."""
+    parser = subparsers.add_parser(name, help=help, description=description or help, examples=examples)
+    parser.set_defaults(command_handler=run, command_prog=parser.prog)
     return parser
 
 
+def add_group(subparsers, name: str, *, help: str, description: str | None = None,
+              metavar: str = "ACTION"):
+    """A command made of actions (`scarab NAME ACTION`): the subparsers to add
+    the actions to with `add_command`. Without an action it prints its help."""
+    parser = subparsers.add_parser(name, help=help, description=description or help)
+
+    def show_help(_args: argparse.Namespace) -> int:
+        parser.print_help()
+        return 2
+    parser.set_defaults(command_handler=show_help, command_prog=parser.prog)
+    return parser.add_subparsers(metavar=metavar)
+
+
+class _VersionAction(argparse.Action):
+    """`--version`, worked out only when asked (it may run git)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit()
+
+
+# --------------------------------------------------------------- boat's commands
+
+def add_boat_command(subparsers) -> None:
+    boat = add_command(subparsers, "boat", _run_boat, help="run the onboard process of one boat",
+                       description="The onboard process: autopilot link, estimation, "
+                       "formation/mission, heading and speed control.",
+                       examples=[("scarab boat --config boat.yaml", "the onboard process (what systemd runs)")])
+    boat.add_argument("--config", required=True, help="boat configuration YAML")
+    boat.add_argument("--log", default=None, help="structured log (JSON lines); overrides log.path")
+
+
+def _run_boat(args: argparse.Namespace) -> int:
+    from onboard.app import main as boat_main
+    return boat_main(args.config, args.log)
+
+
+def add_formation_commands(subparsers) -> None:
+    actions = add_group(subparsers, "formation", help="formation tools")
+    design = add_command(actions, "design", _run_formation_design,
+                         help="design the gains of a shape and sensing graph",
+                         description="Designs the formation gains of a shape and its sensing graph "
+                         "(a semidefinite programme; needs the [design] extra) and writes the file "
+                         "boats load.",
+                         examples=[("scarab formation design raft-2x3",
+                                    "gains for a shape, written to a file boats load")])
+    design.add_argument("shape", help="shape name (e.g. raft-2x3) or path to a shape YAML")
+    design.add_argument("--out", default=None, help="gains file to write (default: SHAPE.gains.json)")
+
+
+def _run_formation_design(args: argparse.Namespace) -> int:
+    require_extra("design")
+    from onboard.formation.gain_design import design_command
+    return design_command(args.shape, args.out)
+
+
+# ------------------------------------------------------------------ the script
+
+def build_parser() -> CommandParser:
+    parser = CommandParser(
+        prog="scarab",
+        description="SCARAB: onboard autonomy and software-in-the-loop simulation for boat swarms.")
+    parser.add_argument("--version", action=_VersionAction,
+                        help="the version (and, in a checkout, its git commit)")
+    subparsers = parser.add_subparsers(metavar="COMMAND")
+    for entry in command_entry_points():
+        try:
+            entry.load()(subparsers)
+        except Exception as exc:  # a broken registration must not take the other commands down
+            print(f"scarab: command {entry.name!r} ({entry.value}) is unavailable: "
+                  f"{type(exc).__name__}: {exc}", file=sys.stderr)
+    examples = [example for command in parser.descendants() for example in command.examples]
+    if examples:
+        parser.epilog = examples_text(examples)
+    return parser
+
+
+def require_extra(extra: str) -> None:
+    """Raise ModuleNotFoundError, which `main` turns into one line naming the
+    extra, when a module of `extra` is not installed. Imports nothing."""
+    for module, its_extra in EXTRA_OF_MODULE.items():
+        if its_extra == extra and importlib.util.find_spec(module) is None:
+            raise ModuleNotFoundError(f"No module named {module!r}", name=module)
+
+
+def missing_extra_message(command: str, exc: ModuleNotFoundError) -> str | None:
+    """The one line for a module an extra would have installed; None otherwise."""
+    extra = EXTRA_OF_MODULE.get((exc.name or "").split(".")[0])
+    if extra is None:
+        return None
+    return f"{command}: needs the [{extra}] extra: pip install 'scarab[{extra}]'"
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = _build_parser()
+    parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command is None:
+    run: Handler | None = getattr(args, "command_handler", None)
+    if run is None:
         parser.print_help()
         return 2
     try:
-        if args.command == "boat":
-            from onboard.app import main as boat_main
-            return boat_main(args.config, args.log)
-        if args.command == "sim":
-            from hil_sim.sim_command import sim_command
-            return sim_command(args)
-        if args.command == "swarm":
-            from hil_sim.swarm import swarm_command
-            return swarm_command(args)
-        if args.command == "bench":
-            if args.bench_command == "swarm":
-                from hil_sim.bench_swarm import bench_swarm_command
-                try:
-                    sizes = [int(v) for v in args.sizes.split(",") if v.strip()]
-                except ValueError:
-                    parser.error(f"--sizes: expected numbers like 1,6,9,25, got {args.sizes!r}")
-                return bench_swarm_command(args.out, sizes, args.duration, args.port_base)
-            if args.bench_command == "tags":
-                from hil_sim.bench_tags import bench_tags_command
-                return bench_tags_command(args.out, quick=args.quick)
-            parser.parse_args(["bench", "--help"])
-            return 2
-        if args.command == "formation":
-            if args.formation_command != "design":
-                parser.parse_args(["formation", "--help"])
-                return 2
-            from onboard.formation.gain_design import design_command
-            return design_command(args.shape, args.out)
+        return run(args)
     except KeyboardInterrupt:
         print("scarab: interrupted", file=sys.stderr)
         return 130
-    parser.print_help()
-    return 2
+    except ModuleNotFoundError as exc:
+        message = missing_extra_message(args.command_prog, exc)
+        if message is None:
+            raise
+        print(message, file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

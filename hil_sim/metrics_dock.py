@@ -1,4 +1,4 @@
-"""Dock figures for metrics.json (issue 4, item 6): how well the boat knew where
+"""Dock figures for metrics.json: how well the boat knew where
 it was (its EKF estimate from its own log against the simulator's truth) and how
 well it held the stand-off point (truth alone). Computed from the run folder
 and the scenario, so any dock run can be re-scored.

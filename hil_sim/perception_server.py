@@ -32,7 +32,8 @@ _QUEUE_POLL_S = 0.0002
 
 def _unsent_bytes(sock: socket.socket) -> int:
     """Bytes in the socket's send queue not yet acknowledged by the peer (Linux
-    SIOCOUTQ); 0 where the ioctl is not there, which keeps the old behaviour."""
+    SIOCOUTQ); 0 where the ioctl is not there: a send then waits only until the
+    kernel has taken its bytes, not until the peer has."""
     try:
         return struct.unpack("i", fcntl.ioctl(sock.fileno(), termios.TIOCOUTQ, b"\0\0\0\0"))[0]
     except OSError:

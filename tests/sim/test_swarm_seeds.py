@@ -1,8 +1,8 @@
-"""The issue's Done-when over seeds, on the full simulator (slow: `pytest -m slow
-tests/sim/test_swarm_seeds.py`, about 15-30 minutes on two cores): raft-2x3 and
-x-5 over seeds 1..20 each, grid-3x3 and grid-5x5 over a few (grid-5x5's include
-the two where boats are cut off and must search), every run to
-`e_f` < 0.1 m held for the scenario's 20 s, with no collision.
+"""Every formation scenario forms and holds over many seeds, on the full
+simulator (slow: `pytest -m slow tests/sim/test_swarm_seeds.py`, about 15-30
+minutes on two cores): raft-2x3 and x-5 over seeds 1..20 each, grid-3x3 and
+grid-5x5 over a few (grid-5x5's include the two where boats are cut off and must
+search), every run to `e_f` < 0.1 m held for the scenario's 20 s, with no collision.
 
 Each run is a real `scarab swarm` (simulator + one boat process per boat, MAVLink
 over UDP, neighbour records over TCP), one after the other. The table of every
@@ -41,7 +41,7 @@ def run_seed(shape: str, seed: int, out: Path, port_base: int, timeout_s: float 
 
 
 def passed(row: dict) -> bool:
-    """The Done-when for one run: converged (e_f below the tolerance, e_t reported),
+    """Whether one run passed: converged (e_f below the tolerance, e_t reported),
     ended because the formation held for end.hold_s, no contact."""
     return (row.get("converged") is True and row.get("ended_by") == "converged"
             and row.get("e_t_s") is not None and row.get("collisions") == 0
@@ -49,7 +49,7 @@ def passed(row: dict) -> bool:
 
 
 def table(shape: str, rows: list[dict]) -> str:
-    lines = [f"### {shape}: {sum(map(passed, rows))}/{len(rows)} runs met the Done-when", "",
+    lines = [f"### {shape}: {sum(map(passed, rows))}/{len(rows)} runs passed", "",
              "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for row in rows:
         lines.append("| " + " | ".join("" if row.get(c) is None else str(row.get(c)) for c in COLUMNS) + " |")

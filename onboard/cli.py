@@ -105,6 +105,7 @@ def _build_parser() -> argparse.ArgumentParser:
     design = fsub.add_parser("design", help="design the gains of a shape and sensing graph")
     design.add_argument("shape", help="shape name (e.g. raft-2x3) or path to a shape YAML")
     design.add_argument("--out", default=None, help="gains file to write")
+    __import__("onboard.field.params_command", fromlist=["register"]).register(sub)
     return parser
 
 
@@ -115,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        if hasattr(args, "handler"):
+            return args.handler(args)
         if args.command == "boat":
             from onboard.app import main as boat_main
             return boat_main(args.config, args.log)

@@ -8,21 +8,28 @@ advertises MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT, i.e. "C cast" encoding, not
 bytewise).
 
 Defaults are ArduPilot Rover's (4.5/4.6 naming), with sources:
-  Rover/Parameters.cpp (FS_*, CRUISE_*, SYSID_*, INITIAL_MODE, LOIT_*, GUID_TIMEOUT),
+  Rover/Parameters.cpp (FS_*, CRUISE_*, SYSID_*, INITIAL_MODE, LOIT_*, MODE_CH, MODEn),
   libraries/APM_Control/AR_AttitudeControl.cpp (ATC_*),
   libraries/AR_Motors/AP_MotorsUGV.cpp (MOT_*), libraries/SRV_Channel (SERVOn_*),
   libraries/RC_Channel (RCn_*, RC_OVERRIDE_TIME), libraries/GCS_MAVLink (SRn_*),
-  libraries/SITL/SITL.cpp (SIM_*, SITL-only sensor simulation parameters).
-Parameters whose names start with EMU_ are this emulator's own and exist in no
-ArduPilot build; they are listed in docs/autopilot-emulator.md.
+  libraries/SITL/SITL.cpp (SIM_*, SITL-only sensor simulation parameters),
+  libraries/AP_SerialManager (SERIALn_*), libraries/AP_BattMonitor (BATT_*),
+  libraries/AP_NavEKF3 (EK3_*), libraries/AP_AHRS (AHRS_*), libraries/AP_GPS (GPS_TYPE),
+  libraries/AP_Compass (COMPASS_*), libraries/AP_VisualOdom (VISO_*).
+Every name is one Rover has (firmware_params/rover-4.5.3.tsv), except those starting
+with EMU_: this emulator's own, in no ArduPilot build, listed in
+docs/autopilot-emulator.md. A name the table does not hold is refused, in a .parm file
+as over MAVLink, as a real autopilot refuses it.
 """
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
+
+from onboard.field.param_values import stored_value
+from onboard.field.parm_file import ParmFileError, read_parm_file
 
 
 class ParamType(IntEnum):
@@ -33,15 +40,8 @@ class ParamType(IntEnum):
     REAL32 = 9  # MAV_PARAM_TYPE_REAL32
 
 
-_INT_LIMITS = {
-    ParamType.INT8: (-128, 127),
-    ParamType.INT16: (-32768, 32767),
-    ParamType.INT32: (-2147483648, 2147483647),
-}
-
-
-class ParamFileError(ValueError):
-    """A .parm file that cannot be read; the message names file, line and problem."""
+# one error type for every .parm reader: the emulator's and the field tools'
+ParamFileError = ParmFileError
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,7 +84,6 @@ def _specs() -> list[ParamSpec]:
         ("WP_SPEED", F, 2.0),
         ("WP_RADIUS", F, 2.0),
         ("RTL_SPEED", F, 0.0),
-        ("GUID_TIMEOUT", F, 3.0),
         ("GUID_OPTIONS", I32, 0),
         ("LOIT_TYPE", I8, 0),
         ("LOIT_RADIUS", F, 2.0),
@@ -145,6 +144,44 @@ def _specs() -> list[ParamSpec]:
         ("SIM_GPS_NOISE", F, 0.0),       # m, white position noise per fix
         ("SIM_ACC1_RND", F, 0.0),        # m/s/s, white accel noise
         ("SIM_GYR1_RND", F, 0.0),        # deg/s, white gyro noise
+        # --- held so that a field file loads, not acted on (see docs/autopilot-emulator.md)
+        ("MODE_CH", I8, 8),
+        ("MODE1", I8, 0), ("MODE2", I8, 0), ("MODE3", I8, 0),
+        ("MODE4", I8, 0), ("MODE5", I8, 0), ("MODE6", I8, 0),
+        ("SERIAL2_PROTOCOL", I8, 2),
+        ("SERIAL2_BAUD", I32, 57),
+        ("SR2_RAW_SENS", I16, 1),
+        ("SR2_EXT_STAT", I16, 1),
+        ("SR2_RC_CHAN", I16, 1),
+        ("SR2_RAW_CTRL", I16, 1),
+        ("SR2_POSITION", I16, 1),
+        ("SR2_EXTRA1", I16, 1),
+        ("SR2_EXTRA2", I16, 1),
+        ("SR2_EXTRA3", I16, 1),
+        ("SR2_PARAMS", I16, 10),
+        ("SR2_ADSB", I16, 0),
+        ("GPS_TYPE", I8, 1),
+        ("AHRS_EKF_TYPE", I8, 3),
+        ("EK3_ENABLE", I8, 1),
+        ("EK3_SRC1_POSXY", I8, 3),
+        ("EK3_SRC1_VELXY", I8, 3),
+        ("EK3_SRC1_POSZ", I8, 1),
+        ("EK3_SRC1_VELZ", I8, 3),
+        ("EK3_SRC1_YAW", I8, 1),
+        ("VISO_TYPE", I8, 0),
+        ("VISO_POS_X", F, 0.0),
+        ("VISO_POS_Y", F, 0.0),
+        ("VISO_POS_Z", F, 0.0),
+        ("COMPASS_ENABLE", I8, 1),
+        ("COMPASS_USE", I8, 1),
+        ("BATT_MONITOR", I8, 0),
+        ("BATT_CAPACITY", I32, 3300),
+        ("BATT_LOW_VOLT", F, 10.5),
+        ("BATT_CRT_VOLT", F, 0.0),
+        ("BATT_LOW_TIMER", I8, 10),
+        ("BATT_FS_VOLTSRC", I8, 0),
+        ("BATT_FS_LOW_ACT", I8, 0),
+        ("BATT_FS_CRT_ACT", I8, 0),
         # --- emulator-only sensor knobs (no ArduPilot equivalent)
         ("EMU_GPS_VNOISE", F, 0.0),      # m/s, white GPS velocity noise
         ("EMU_GPS_DRIFT", F, 0.0),       # m, 1-sigma slow (Gauss-Markov) GPS position error
@@ -181,32 +218,19 @@ PARAM_ALIASES = {
 # throttle input channels (Rover/radio.cpp); RCn_DZ's library default is 0.
 _ROVER_RC_DZ_DEFAULT = 30
 
-_NAME_RE = re.compile(r"^[A-Z][A-Z0-9_]{0,15}$")
-
-
 def coerce_value(ptype: ParamType, value: float) -> float:
-    """The value a parameter of `ptype` holds after being set to `value`.
-
-    Same as AP_Param::set_float: integers get +-0.01 before truncation (so 2.9999
-    becomes 3) and are clamped to the type's range; floats are stored as float32."""
-    if ptype == ParamType.REAL32:
-        import struct
-        return struct.unpack("<f", struct.pack("<f", value))[0]
-    lo, hi = _INT_LIMITS[ptype]
-    v = value + (-0.01 if value < 0 else 0.01)
-    v = min(max(v, lo), hi)
-    return float(int(v))
+    """The value a parameter of `ptype` holds after being set to `value`
+    (AP_Param::set_float's rules)."""
+    return stored_value(int(ptype), value)
 
 
 class ParamTable:
-    """Ordered parameter table: the known parameters plus any extra names a
-    .parm file brings (kept as REAL32 and otherwise unused)."""
+    """Ordered parameter table of the known parameters."""
 
     def __init__(self) -> None:
         self._names: list[str] = []
         self._types: dict[str, ParamType] = {}
         self._values: dict[str, float] = {}
-        self.unused_names: list[str] = []
         self.names_from_files: set[str] = set()
         for spec in KNOWN_PARAMS:
             self._add(spec.name, spec.ptype, spec.default)
@@ -262,39 +286,17 @@ class ParamTable:
         return self._values[name]
 
     def load_file(self, path: str | Path) -> None:
-        """Apply an ArduPilot .parm file: `NAME VALUE` or `NAME,VALUE` per line,
-        `#` starts a comment. Unknown names are added as unused REAL32 params."""
-        path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ParamFileError(f"{path}: cannot read parameter file ({exc.strerror})") from None
-        for lineno, raw in enumerate(text.splitlines(), start=1):
-            line = raw.split("#", 1)[0].strip()
-            if not line:
-                continue
-            parts = [p for p in re.split(r"[,\s]+", line) if p]
-            if len(parts) < 2:
-                raise ParamFileError(f"{path}:{lineno}: expected 'NAME VALUE', got {raw.strip()!r}")
-            name, value_text = parts[0], parts[1]
-            if not _NAME_RE.match(name):
-                raise ParamFileError(f"{path}:{lineno}: {name!r} is not a parameter name "
-                                     "(upper case, digits and _, at most 16 characters)")
-            try:
-                value = float(value_text)
-            except ValueError:
-                raise ParamFileError(f"{path}:{lineno}: value of {name} must be a number, "
-                                     f"got {value_text!r}") from None
-            if math.isnan(value) or math.isinf(value):
-                raise ParamFileError(f"{path}:{lineno}: value of {name} must be finite")
-            name = PARAM_ALIASES.get(name, name)
+        """Apply an ArduPilot .parm file. A name this autopilot does not have is
+        refused with the file and line, before anything is set."""
+        lines = read_parm_file(path)
+        for line in lines:
+            if PARAM_ALIASES.get(line.name, line.name) not in self._types:
+                raise ParamFileError(f"{path}:{line.lineno}: {line.name} is not a parameter of this "
+                                     "autopilot (the emulated Rover holds no such name)")
+        for line in lines:
+            name = PARAM_ALIASES.get(line.name, line.name)
             self.names_from_files.add(name)
-            if name in self._types:
-                self.set(name, value)
-            else:
-                self._add(name, ParamType.REAL32, value)
-                self.unused_names.append(name)
-                self.version += 1
+            self.set(name, line.value)
 
 
 def default_params_path() -> Path:

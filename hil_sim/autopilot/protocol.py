@@ -331,6 +331,8 @@ class AutopilotCore:
         # unknown name or index: no reply (the GCS times out)
 
     def _on_param_set(self, msg) -> None:
+        # GCS_Param.cpp handle_param_set: a name AP_Param::find does not know is
+        # dropped without a reply
         name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode("ascii", "replace")
         name = name.rstrip("\x00")
         if name not in self.params:
@@ -339,15 +341,17 @@ class AutopilotCore:
         if math.isnan(value) or math.isinf(value):
             return
         self.params.set(name, value)
-        self._send_param(self.params.index_of(name))
+        # AP_Param::set_and_notify: the new value goes out with index -1, which the
+        # uint16 param_index field carries as 65535
+        self._send_param(self.params.index_of(name), reported_index=0xFFFF)
 
-    def _send_param(self, index: int) -> None:
+    def _send_param(self, index: int, reported_index: int | None = None) -> None:
         name = self.params.name_at(index)
         if name is None:
             return
         self.outbox.append(mav.MAVLink_param_value_message(
             _text_bytes(name, 16), float(self.params.get(name)), int(self.params.type_of(name)),
-            len(self.params), index))
+            len(self.params), index if reported_index is None else reported_index))
 
     # ================================================================ vehicle
     def update(self, now_s: float, dt_s: float, truth: VehicleTruth) -> list[int]:

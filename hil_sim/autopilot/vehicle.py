@@ -33,6 +33,10 @@ SEV_INFO = 6
 FAILSAFE_EVENT_THROTTLE = 1 << 0
 FAILSAFE_EVENT_GCS = 1 << 1
 
+# A GUIDED heading/turn-rate target not renewed for this long is dropped (Rover's
+# mode_guided.cpp has it as a constant, 3000 ms; no parameter changes it)
+GUIDED_TARGET_TIMEOUT_S = 3.0
+
 FORCE_ARM_MAGIC = 2989.0
 FORCE_DISARM_MAGIC = 21196.0
 
@@ -332,9 +336,6 @@ class Vehicle:
         self.guided.sub = GuidedSub.WP
         self.nav = Nav(north_m, east_m, False)
         return True
-
-    def guided_timeout_s(self) -> float:
-        return max(self.params.get("GUID_TIMEOUT"), 0.1)
 
     # ------------------------------------------------------------ main loop
     def update(self, now_s: float, dt_s: float, truth: VehicleTruth) -> list[int]:
@@ -648,9 +649,8 @@ class Vehicle:
             elif self._navigate(self.speed_default()):
                 self._boat_hold_position_or_stop()
         elif g.sub in (GuidedSub.HEADING_AND_SPEED, GuidedSub.TURN_RATE_AND_SPEED):
-            if g.have_attitude_target and (self.now_s - g.des_att_time_s) > self.guided_timeout_s():
-                self.send_text(SEV_WARNING,
-                               f"target not received last {self.guided_timeout_s():.1f} secs, stopping")
+            if g.have_attitude_target and (self.now_s - g.des_att_time_s) > GUIDED_TARGET_TIMEOUT_S:
+                self.send_text(SEV_WARNING, "target not received last 3secs, stopping")
                 g.have_attitude_target = False
             if g.have_attitude_target:
                 if g.sub == GuidedSub.HEADING_AND_SPEED:

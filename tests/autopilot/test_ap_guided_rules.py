@@ -126,8 +126,8 @@ def test_guided_target_timeout_stops_boat():
     r.send(spt_velocity(1.5, 0.0))
     r.run(2.9)
     assert r.core.vehicle.guided.have_attitude_target
-    r.run(0.3)   # > GUID_TIMEOUT (3 s) since the last target
-    assert "target not received last 3.0 secs, stopping" in r.texts()
+    r.run(0.3)   # > 3 s (Rover's fixed GUIDED timeout) since the last target
+    assert "target not received last 3secs, stopping" in r.texts()
     assert r.core.vehicle.guided.sub == GuidedSub.LOITER    # a boat holds position
     # the desired speed ramps down at ATC_ACCEL_MAX (1 m/s/s), then the stop controller
     # outputs zero thrust at the loiter point
@@ -147,11 +147,15 @@ def test_guided_timeout_on_rover_frame_stops_instead_of_loiter():
     assert r.core.vehicle.motors.throttle == 0.0 and r.core.vehicle.motors.steering == 0.0
 
 
-def test_guid_timeout_parameter_is_used():
-    r = guided_armed(GUID_TIMEOUT=1.0)
+def test_guided_timeout_is_fixed_as_in_rover():
+    # Rover has no GUID_TIMEOUT parameter: the emulator refuses the name
+    r = guided_armed()
+    assert "GUID_TIMEOUT" not in r.core.params
+    with pytest.raises(KeyError, match="GUID_TIMEOUT"):
+        r.core.params.set("GUID_TIMEOUT", 1.0)
     r.send(spt_velocity(1.5, 0.0))
-    r.run(1.1)
-    assert "target not received last 1.0 secs, stopping" in r.texts()
+    r.run(2.9)
+    assert "target not received last 3secs, stopping" not in r.texts()
 
 
 def test_set_attitude_target_rules():

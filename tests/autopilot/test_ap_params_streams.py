@@ -17,13 +17,21 @@ def test_packaged_default_is_the_firmware_params_file():
 def test_parm_file_formats_and_errors(tmp_path):
     f = tmp_path / "a.parm"
     f.write_text("# comment\nCRUISE_SPEED 1.25\nWP_SPEED,1.75  # trailing comment\n"
-                 "MAV_GCS_SYSID 7\nBRD_SAFETY_DEFLT 0\n\n")
+                 "MAV_GCS_SYSID 7\n\n")
     p = ParamTable()
     p.load_file(f)
     assert p.get("CRUISE_SPEED") == 1.25 and p.get("WP_SPEED") == 1.75
     assert p.get("SYSID_MYGCS") == 7          # newer name mapped onto the 4.5 one
-    assert p.unused_names == ["BRD_SAFETY_DEFLT"]
     bad = tmp_path / "b.parm"
+    # a name the autopilot does not have is refused, and nothing of the file is applied
+    bad.write_text("CRUISE_SPEED 1.0\nGUID_TIMEOUT 3\n")
+    p = ParamTable()
+    with pytest.raises(ParamFileError, match=r"b.parm:2: GUID_TIMEOUT is not a parameter of this autopilot"):
+        p.load_file(bad)
+    assert p.get("CRUISE_SPEED") == 2.0
+    bad.write_text("CRUISE_SPEED 1\nCRUISE_SPEED 2\n")
+    with pytest.raises(ParamFileError, match=r"b.parm:2: CRUISE_SPEED is already set on line 1"):
+        ParamTable().load_file(bad)
     bad.write_text("CRUISE_SPEED 1\nWP_SPEED fast\n")
     with pytest.raises(ParamFileError, match=r"b.parm:2: value of WP_SPEED must be a number"):
         ParamTable().load_file(bad)
@@ -64,6 +72,7 @@ def test_param_protocol_read_set_list():
     out = r.send(mav.MAVLink_param_set_message(1, 1, b"FS_ACTION", 1.6, mav.MAV_PARAM_TYPE_INT8))
     pv = [m for m in out if m.get_type() == "PARAM_VALUE"]
     assert pv and pv[0].param_value == 1.0 and r.core.params.get("FS_ACTION") == 1.0
+    assert pv[0].param_index == 65535         # -1, as AP_Param::set_and_notify sends it
     # unknown names get no reply
     assert not r.send(mav.MAVLink_param_set_message(1, 1, b"NO_SUCH_PARAM", 1.0, 9))
     assert not r.send(mav.MAVLink_param_request_read_message(1, 1, b"NO_SUCH_PARAM", -1))
@@ -179,20 +188,24 @@ def test_noise_is_seeded():
     assert trace(3) != trace(4)
 
 
-def test_field_parm_file_loads_and_is_a_skid_steer_boat():
+@pytest.mark.parametrize("nav", ["gps-free", "extnav", "gps"])
+def test_rendered_field_file_loads_and_is_a_skid_steer_boat(tmp_path, nav):
+    from onboard.field.params_command import render_to_text
+    boat = tmp_path / "boat3.parm"
+    boat.write_text(render_to_text(boat_id=3, nav=nav, firmware="rover-4.5"))
     p = ParamTable()
-    p.load_file(REPO / "firmware_params" / "bay-field.parm")
+    p.load_file(boat)
     assert p.get("FRAME_CLASS") == 2
     assert (p.get("SERVO1_FUNCTION"), p.get("SERVO3_FUNCTION")) == (73, 74)
-    assert p.get("SYSID_MYGCS") == p.get("SYSID_THISMAV")
+    assert p.get("SYSID_THISMAV") == p.get("SYSID_MYGCS") == 3
     assert p.get("FS_GCS_ENABLE") == 1
-    # serial-port settings of the real board are carried but unused by the emulator
-    assert "SERIAL2_PROTOCOL" in p.unused_names
+    assert p.get("GPS_TYPE") == (1 if nav == "gps" else 0)
+    assert p.get("EK3_SRC1_POSXY") == {"gps-free": 0, "extnav": 6, "gps": 3}[nav]
 
 
 def test_field_parm_readme_explains_every_value():
     readme = (REPO / "firmware_params" / "README.md").read_text()
-    for f in ("bay-field.parm", "sitl-bay.parm"):
+    for f in ("bay-field.template.parm", "bay-field.extnav.parm", "bay-field.gps.parm", "sitl-bay.parm"):
         for line in (REPO / "firmware_params" / f).read_text().splitlines():
             line = line.split("#", 1)[0].strip()
             if line:

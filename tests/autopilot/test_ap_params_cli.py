@@ -1,0 +1,100 @@
+"""`scarab params diff|push|save` as a subprocess against the emulator over real UDP."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+from hil_sim.autopilot.params import ParamTable, default_params_path
+from onboard.field.param_values import stored_value
+from onboard.field.params_command import render_to_text
+from onboard.field.parm_file import read_parm_file
+from udp_harness import REPO, Harness, free_udp_port
+
+
+def scarab_params(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.run([sys.executable, "-m", "onboard.cli", "params", *args], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture
+def emulator():
+    h = Harness()   # the packaged sitl-bay.parm, boat 1
+    yield h
+    h.close()
+
+
+def emulator_table(boat_id: int = 1) -> ParamTable:
+    """What the emulator holds at boot: the packaged file, the system ids set from the boat id."""
+    p = ParamTable()
+    p.load_file(default_params_path())
+    p.set("SYSID_THISMAV", boat_id)
+    p.set("SYSID_MYGCS", boat_id)
+    return p
+
+
+def test_diff_lists_exactly_the_differences_push_applies_them(emulator, tmp_path):
+    field = tmp_path / "boat1.parm"
+    field.write_text(render_to_text(1, "gps-free"))
+    table = emulator_table()
+    expected = [line.name for line in read_parm_file(field)
+                if stored_value(table.type_of(line.name), line.value) != table.get(line.name)]
+    assert "FS_THR_ENABLE" in expected and "GPS_TYPE" in expected and "CRUISE_SPEED" not in expected
+    url = f"udpout:127.0.0.1:{emulator.port}"
+
+    before = scarab_params("diff", str(field), "--connect", url, "--save", str(tmp_path / "before.parm"))
+    assert before.returncode == 1, before.stderr
+    lines = before.stdout.splitlines()
+    assert [ln.split()[0] for ln in lines[:-1]] == expected
+    assert lines[-1] == f"{len(expected)} differences"
+    assert "reading parameters" in before.stderr
+    saved = {p.name: p.value for p in read_parm_file(tmp_path / "before.parm")}
+    assert len(saved) == len(table) and saved["FS_THR_ENABLE"] == 0
+
+    push = scarab_params("push", str(field), "--connect", url)
+    assert push.returncode == 0, push.stdout + push.stderr
+    assert f"{len(expected)} set and read back, 0 not applied" in push.stdout
+    assert "FS_THR_ENABLE: 0 -> 1" in push.stdout
+
+    after = scarab_params("diff", str(field), "--connect", url)
+    assert (after.returncode, after.stdout) == (0, "no differences\n")
+
+
+def test_push_reports_a_name_the_autopilot_does_not_know(emulator, tmp_path):
+    f = tmp_path / "mixed.parm"
+    f.write_text("CRUISE_SPEED 1.25\nGUID_TIMEOUT 3\n")
+    url = f"udpout:127.0.0.1:{emulator.port}"
+    push = scarab_params("push", str(f), "--connect", url, "--backup", str(tmp_path / "backup.parm"))
+    assert push.returncode == 1
+    assert "GUID_TIMEOUT: the autopilot has no such parameter (not sent)" in push.stdout
+    assert "CRUISE_SPEED: 1.5 -> 1.25" in push.stdout
+    assert {p.name: p.value for p in read_parm_file(tmp_path / "backup.parm")}["CRUISE_SPEED"] == 1.5
+    diff = scarab_params("diff", str(f), "--connect", url)
+    assert diff.returncode == 1
+    assert diff.stdout.splitlines()[0].split()[0] == "GUID_TIMEOUT"
+    assert diff.stdout.splitlines()[-1] == "1 difference (1 not on the autopilot)"
+    save = scarab_params("save", str(tmp_path / "now.parm"), "--connect", url, "--source-system", "250")
+    assert save.returncode == 0, save.stderr
+    assert {p.name: p.value for p in read_parm_file(tmp_path / "now.parm")}["CRUISE_SPEED"] == 1.25
+
+
+def test_push_refuses_another_boats_file(emulator, tmp_path):
+    f = tmp_path / "boat2.parm"
+    f.write_text(render_to_text(2))
+    push = scarab_params("push", str(f), "--connect", f"udpout:127.0.0.1:{emulator.port}")
+    assert push.returncode == 2
+    assert "sets SYSID_THISMAV 2 but this autopilot is system 1" in push.stderr
+    assert "SYSID_THISMAV:" not in push.stdout
+
+
+def test_bad_link_and_file_give_one_line_errors(tmp_path):
+    f = tmp_path / "a.parm"
+    f.write_text("CRUISE_SPEED 1.5\n")
+    bad = scarab_params("diff", str(f), "--connect", "udp:14550")
+    assert bad.returncode == 2 and len(bad.stderr.splitlines()) == 1
+    assert "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device" in bad.stderr
+    silent = scarab_params("diff", str(f), "--connect", f"udpout:127.0.0.1:{free_udp_port()}", "--timeout", "1")
+    assert silent.returncode == 2 and "no autopilot heartbeat" in silent.stderr
+    missing = scarab_params("push", str(tmp_path / "none.parm"), "--connect", "udpout:127.0.0.1:9")
+    assert missing.returncode == 2 and "none.parm: cannot read parameter file" in missing.stderr

@@ -16,8 +16,8 @@ Defaults are ArduPilot Rover's (4.5/4.6 naming), with sources:
   libraries/AP_SerialManager (SERIALn_*), libraries/AP_BattMonitor (BATT_*),
   libraries/AP_NavEKF3 (EK3_*), libraries/AP_AHRS (AHRS_*), libraries/AP_GPS (GPS_TYPE),
   libraries/AP_Compass (COMPASS_*), libraries/AP_VisualOdom (VISO_*).
-Every name is one Rover has (firmware_params/rover-4.5.3.tsv), except those starting
-with EMU_: this emulator's own, in no ArduPilot build, listed in
+Every name is one Rover has (firmware_params/rover-4.5.3.tsv), except SITL's SIM_*
+and those starting with EMU_: this emulator's own, in no ArduPilot build, listed in
 docs/autopilot-emulator.md. A name the table does not hold is refused, in a .parm file
 as over MAVLink, as a real autopilot refuses it.
 """

@@ -188,8 +188,9 @@ class ParamLink:
                 self.conn.mav.param_request_list_send(self.target_system, self.target_component)
                 continue
             missing = [i for i in range(count) if i not in by_index]
-            for i in missing:
-                self.conn.mav.param_request_read_send(self.target_system, self.target_component, b"", i)
+            if round_no < rounds:
+                for i in missing:
+                    self.conn.mav.param_request_read_send(self.target_system, self.target_component, b"", i)
         self.progress.done()
         if count is None:
             raise LinkError(f"the autopilot on {self.connect} sent no parameters")

@@ -12,9 +12,9 @@ from pathlib import Path
 
 from .param_diff import describe, differences, sysid_mismatch
 from .param_values import stored_value
-from .parm_file import ParmFileError, format_parm, read_parm_file
+from .parm_file import ParmFileError, format_parm, parse_parm_text, read_parm_file
 from .render import RenderError, RenderRequest, render_parm, render_px4
-from .rover_params import FIRMWARE_PARAMS_DIR, ROVER_4_5, load_rover_params
+from .rover_params import FIRMWARE_PARAMS_DIR, ROVER_4_5, load_rover_params, problem_with
 
 TEMPLATE = FIRMWARE_PARAMS_DIR / "bay-field.template.parm"
 PX4_TEMPLATE = FIRMWARE_PARAMS_DIR / "bay-field.px4.template"
@@ -127,8 +127,6 @@ def _render(args: argparse.Namespace) -> int:
     except RenderError as exc:
         return _fail(str(exc))
     if args.firmware == "rover-4.5" and ROVER_4_5.exists():
-        from .parm_file import parse_parm_text
-        from .rover_params import problem_with
         defs = load_rover_params(ROVER_4_5)
         problems = [p for line in parse_parm_text(text, "rendered")
                     if (p := problem_with(defs, line.name, line.value))]

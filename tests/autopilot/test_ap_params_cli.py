@@ -98,3 +98,58 @@ def test_bad_link_and_file_give_one_line_errors(tmp_path):
     assert silent.returncode == 2 and "no autopilot heartbeat" in silent.stderr
     missing = scarab_params("push", str(tmp_path / "none.parm"), "--connect", "udpout:127.0.0.1:9")
     assert missing.returncode == 2 and "none.parm: cannot read parameter file" in missing.stderr
+
+
+class LossyProxy:
+    """UDP between the tool and the emulator that drops every third datagram from the
+    emulator while the first parameter list streams, as a slow radio link does."""
+
+    def __init__(self, emulator_port: int, drop_first: int = 12) -> None:
+        import socket
+        import threading
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.2)
+        self.port = self.sock.getsockname()[1]
+        self.emulator = ("127.0.0.1", emulator_port)
+        self.client = None
+        self.dropped = 0
+        self.drop_first = drop_first
+        self._seen_from_emulator = 0
+        self._stop = False
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while not self._stop:
+            try:
+                data, addr = self.sock.recvfrom(65535)
+            except OSError:
+                continue
+            if addr == self.emulator:
+                self._seen_from_emulator += 1
+                if b"\x16\x00\x00" in data and self.dropped < self.drop_first \
+                        and self._seen_from_emulator % 3 == 0:
+                    self.dropped += 1       # a datagram holding a PARAM_VALUE (msgid 22)
+                    continue
+                if self.client is not None:
+                    self.sock.sendto(data, self.client)
+            else:
+                self.client = addr
+                self.sock.sendto(data, self.emulator)
+
+    def close(self) -> None:
+        self._stop = True
+        self.thread.join(timeout=2)
+        self.sock.close()
+
+
+def test_parameters_lost_on_the_link_are_asked_for_again(emulator, tmp_path):
+    proxy = LossyProxy(emulator.port)
+    try:
+        save = scarab_params("save", str(tmp_path / "all.parm"), "--connect", f"udpout:127.0.0.1:{proxy.port}")
+    finally:
+        proxy.close()
+    assert save.returncode == 0, save.stderr
+    assert proxy.dropped > 0
+    assert len(read_parm_file(tmp_path / "all.parm")) == len(emulator_table())

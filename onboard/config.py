@@ -542,8 +542,8 @@ def _formation_mission(s: _Section, boat_id: int) -> FormationMissionConfig:
     # Imported here: a waypoint boat never loads the formation code (nor numpy through it).
     from dataclasses import fields
 
-    from onboard.formation.control_law import ControlParams, params_for_shape
     from onboard.formation.gain_design import GainDesignError, load_gains
+    from onboard.formation.params import ControlParams, params_for_shape
     from onboard.formation.shapes import ShapeError
 
     for key in _WAYPOINT_KEYS:

@@ -1,7 +1,7 @@
 """Gain design for barycentric (complex-Laplacian) formation control.
 
 We look for the complex gain matrix A of the control law u = A q (u_i =
-sum_j A_ij (q_j - q_i), see control_law.py) such that
+sum_j A_ij (q_j - q_i), see law.py) such that
 
     A z = 0 and A 1 = 0        the desired shape z and every translation, rotation
                                and scaling a*z + b of it are equilibria,

@@ -1,44 +1,34 @@
-"""Where a boat last saw the other boats: the memory it searches with.
+"""The search of a boat cut off from its row: where it last saw the other boats,
+and the push toward them.
 
 A vision-only boat that loses sight of most of its row has nothing in its
-measurements that says where the others went. In a big swarm's gathering this
-happens: in grid-5x5 seeds 11 and 16 a few boats that started on the edge of the
-box were left behind within 40 s, while the rest pulled together 20-40 m away,
-beyond the cameras' range; both parts then held still and never met again. What
-such a boat does have is its memory: where, in its own compass frame, it last saw
-each boat, and its own travel since.
+measurements that says where the others went. What it does have is its memory:
+where, in its own compass frame, it last saw each boat, and its own travel since
+(`NeighbourMemory`). `Search` turns that memory into a push toward the missing
+boats while the boat sees too little of its row.
 
 Dead reckoning: the boat's travel is its speed through the water along the bow
 (the formation mission's surge model, or the speed it asked for) turned by its
 compass heading. The current carries every boat alike, so travel through the
 water is what changes the offsets between boats; the wind's leeway and the
 neighbours' own motion are not known, so a remembered offset is a guess that gets
-worse with age (kept for at most `memory_s`).
+worse with age (kept for at most `search_memory_s`).
 
-Frames: offsets are complex numbers in the compass frame, north' + i east', where
-north' is whatever the boat's compass calls north. A constant compass offset is a
-rotation of that frame, and every offset goes in and comes out through the same
-heading, so it cancels: the memory, like the law, needs no true north.
-
-Pure: no I/O, no clock of its own (the caller passes the time).
+Frames: offsets are complex numbers in the compass frame, north' + i east'
+(frames.py). A constant compass offset is a rotation of that frame, and every
+offset goes in and comes out through the same heading, so it cancels: the memory,
+like the law, needs no true north. Pure: no I/O, no clock of its own (the caller
+passes the time). Why and how far to trust it: docs/formation.md, "Search".
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping
+from typing import Collection, Iterable
 
-
-def body_to_compass(xy: tuple[float, float], heading_rad: float) -> complex:
-    """A body-frame vector (x fwd, y stbd) in the compass frame (north', east'), as
-    north' + i east'. The compass may be off true north by any constant angle."""
-    c, s = math.cos(heading_rad), math.sin(heading_rad)
-    return complex(xy[0] * c - xy[1] * s, xy[0] * s + xy[1] * c)
-
-
-def compass_to_body(v: complex, heading_rad: float) -> tuple[float, float]:
-    c, s = math.cos(heading_rad), math.sin(heading_rad)
-    return (v.real * c + v.imag * s, -v.real * s + v.imag * c)
+from onboard.formation.frames import body_to_compass, compass_to_body
+from onboard.formation.observations import Observations
+from onboard.formation.params import ControlParams
 
 
 @dataclass
@@ -60,13 +50,12 @@ class NeighbourMemory:
                 self._offset_m[j] -= moved
         self._travel_time_s = now_s
 
-    def observe(self, observations: Mapping[int, tuple[float, float]], heading_rad: float,
-                now_s: float) -> None:
-        """Remember every (finite, body-frame) sighting, in the compass frame."""
+    def observe(self, observations: Observations, heading_rad: float, now_s: float) -> None:
+        """Remember every (cleaned, body-frame) sighting, in the compass frame."""
         if not math.isfinite(heading_rad):
             return
-        for j, (x, y) in observations.items():
-            self._offset_m[j] = body_to_compass((x, y), heading_rad)
+        for j, o in observations.items():
+            self._offset_m[j] = body_to_compass((o.x_fwd_m, o.y_stbd_m), heading_rad)
             self._seen_s[j] = now_s
 
     def forget(self, ids: Iterable[int]) -> None:
@@ -79,3 +68,48 @@ class NeighbourMemory:
         most max_age_s ago (older sightings are forgotten)."""
         self.forget([j for j, t in self._seen_s.items() if now_s - t > max_age_s])
         return {j: self._offset_m[j] for j, t in self._seen_s.items() if now_s - t > window_s}
+
+
+@dataclass
+class Search:
+    """When and where a boat searches: lost once it has seen less than search_coverage
+    of its row for search_after_s; then it heads at search_speed_mps for the centroid
+    of where the missing row neighbours were (failing those, any boat lost from view),
+    giving a place up once within search_arrive_m of it."""
+    params: ControlParams
+    memory: NeighbourMemory = field(default_factory=NeighbourMemory)
+    _lost_since_s: float | None = None     # since when the row's coverage is below search_coverage
+
+    def push(self, observations: Observations, row: Collection[int], coverage: float, now_s: float,
+             heading_rad: float | None, speed_mps: float | None) -> tuple[float, float] | None:
+        """The search push (body frame, m/s), or None while the boat sees enough of its
+        row (coverage: the share seen within coverage_window_s), has not been short of
+        it for search_after_s, or remembers none of the missing ones; None too without
+        a heading (speed_mps None counts as 0). Keeps the memory up to date either way."""
+        p = self.params
+        if p.search_speed_mps <= 0.0 or heading_rad is None or not math.isfinite(heading_rad):
+            return None
+        self.memory.travel(0.0 if speed_mps is None else speed_mps, heading_rad, now_s)
+        self.memory.observe(observations, heading_rad, now_s)
+        if coverage >= p.search_coverage:
+            self._lost_since_s = None
+            return None
+        if self._lost_since_s is None:
+            self._lost_since_s = now_s
+        if now_s - self._lost_since_s < p.search_after_s:
+            return None
+        missing = self.memory.missing(now_s, p.coverage_window_s, p.search_memory_s)
+        # Where a missing boat was is reached, and it is not there: give it up.
+        arrived = [j for j, c in missing.items() if abs(c) < p.search_arrive_m]
+        self.memory.forget(arrived)
+        missing = {j: c for j, c in missing.items() if j not in arrived}
+        # The row's own boats first; failing them, any boat lost from view (a boat that
+        # never saw its row still saw where the crowd was).
+        targets = {j: c for j, c in missing.items() if j in row} or missing
+        if not targets:
+            return None
+        centre = sum(targets.values()) / len(targets)
+        if abs(centre) < p.search_arrive_m:      # amid where they were: nowhere to go
+            self.memory.forget(targets)
+            return None
+        return compass_to_body(p.search_speed_mps * centre / abs(centre), heading_rad)

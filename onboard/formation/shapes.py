@@ -28,7 +28,7 @@ the Hermitian gain design needs mutual sensing and says so if it is missing.
 
 Optional `loose_start: {scale, hold_s, ramp_s}`: for big, dense shapes the boats
 first aim at `scale` times the desired distances for hold_s seconds, then shrink
-to the real spacing over ramp_s (see control_law.py, why: grid-5x5).
+to the real spacing over ramp_s (law.loose_scale; why: docs/formation.md, "Loose start").
 """
 from __future__ import annotations
 

@@ -33,9 +33,10 @@ from typing import Mapping
 
 from onboard.control.own_state import AttitudeState
 from onboard.control.speed import SurgeModel
-from onboard.formation.control_law import (ControlParams, FormationCommand, FormationController,
-                                           agent_gains, params_for_shape)
+from onboard.formation.controller import FormationController
 from onboard.formation.gain_design import GainDesign
+from onboard.formation.hull_command import FormationCommand
+from onboard.formation.params import ControlParams, agent_gains, params_for_shape
 from onboard.mission.geometry import wrap_pi
 
 # What a formation tick needs from the autopilot (onboard/clock.py tick rule): only

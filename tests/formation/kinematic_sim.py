@@ -12,9 +12,10 @@ from typing import Callable
 
 import numpy as np
 
-from onboard.formation.control_law import (ControlParams, FormationController, agent_gains)
+from onboard.formation.controller import FormationController
 from onboard.formation.gain_design import GainDesign
 from onboard.formation.metrics import SeparationTracker, formation_error
+from onboard.formation.params import ControlParams, agent_gains
 
 
 @dataclass(frozen=True)

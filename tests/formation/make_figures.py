@@ -21,9 +21,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from formation.kinematic_sim import random_start, simulate  # noqa: E402
-from onboard.formation.control_law import params_for_shape  # noqa: E402
 from onboard.formation.gain_design import design_gains  # noqa: E402
 from onboard.formation.metrics import convergence_time_s  # noqa: E402
+from onboard.formation.params import params_for_shape  # noqa: E402
 from onboard.formation.shapes import load_shape  # noqa: E402
 
 SHAPES = ["raft-2x3", "x-5", "line", "wedge", "grid-3x3", "grid-5x5"]

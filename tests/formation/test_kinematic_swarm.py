@@ -4,7 +4,7 @@ world frame, collision avoidance, missing neighbours."""
 import numpy as np
 import pytest
 
-from onboard.formation.control_law import params_for_shape
+from onboard.formation.params import params_for_shape
 from onboard.formation.metrics import convergence_time_s
 
 from .kinematic_sim import random_start, simulate
@@ -129,7 +129,7 @@ def test_a_boat_that_sees_nobody_holds(design_for):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["raft-2x3", "x-5"])
 def test_twenty_seeds_each(design_for, name):
-    """The issue's bar (there in the full simulator): 20 seeds, every one converged."""
+    """The convergence bar the full simulator is held to: 20 seeds, every one converged."""
     times = [assert_converged(run(design_for(name), seed)) for seed in range(20)]
     assert max(times) < 120.0
 

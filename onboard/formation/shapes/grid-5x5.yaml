@@ -37,8 +37,6 @@ graph:
   range: 2.3
   occlusion_radius: 0.25
 # From random starts 25 boats are tangled; forming loose first (1.5 x the spacing,
-# then shrinking) gives them room to pass (control_law.py). How long: bays from the
-# scenario's start box need about 200 s to gather loosely (docs/formation.md); with
-# the 60 s that suffices for the kinematic agents, boats were still outside the
-# grid when it closed, and were wedged there for hundreds of seconds.
+# then shrinking) gives them room to pass. How long: bays from the scenario's start
+# box need about 200 s to gather loosely (docs/formation.md, "Loose start").
 loose_start: {scale: 1.5, hold_s: 200, ramp_s: 80}

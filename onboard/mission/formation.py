@@ -17,7 +17,7 @@ from typing import Any
 from onboard.boat_log import log_value as _r
 from onboard.config_reader import Section
 from onboard.control.own_state import AttitudeState
-from onboard.formation.control_law import ControlParams, params_for_shape
+from onboard.formation.params import ControlParams, params_for_shape
 from onboard.formation.gain_design import GainDesign, GainDesignError, load_gains
 from onboard.formation.shapes import ShapeError
 from onboard.mission.base import Guidance, Mission, attitude_log_fields

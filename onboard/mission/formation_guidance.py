@@ -8,7 +8,7 @@ cannot use them (tests/sim/test_swarm_formation.py: the same run converges with
 the GPS off, with each boat's heading reference rotated by a random angle, and
 with the simulator's world frame shifted).
 
-The formation law (onboard/formation/control_law.py) returns a heading change
+The formation law (onboard/formation/controller.py) returns a heading change
 relative to the bow and a signed speed along it (negative: stern first). The
 heading command is the current heading plus that change: the heading loop then
 sees an error of exactly heading_rel, so whatever fixed offset the compass has
@@ -34,9 +34,10 @@ from typing import Mapping
 
 from onboard.control.own_state import AttitudeState
 from onboard.control.speed import SurgeModel
-from onboard.formation.control_law import (ControlParams, FormationCommand, FormationController,
-                                           agent_gains, params_for_shape)
+from onboard.formation.controller import FormationController
 from onboard.formation.gain_design import GainDesign
+from onboard.formation.hull_command import FormationCommand
+from onboard.formation.params import ControlParams, agent_gains, params_for_shape
 from onboard.mission.geometry import wrap_pi
 
 # Controller modes in which the boat is not driven at all (neutral command).

@@ -1,5 +1,4 @@
-"""The boat's pose from the docking cube's tags, and the paper's exponentially
-weighted smoothing of those fixes.
+"""The boat's pose from the docking cube's tags.
 
 Two ways to turn a frame into a fix:
 - `pose`: the cube's full pose in the camera from its tags
@@ -18,13 +17,14 @@ that `pose` wins out to 40 m. So the switch is made per frame on the predicted
 position covariance of each method (first-order propagation of the corner noise
 through the PnP, plus the compass noise for `bearing`): the smaller one is
 used. `far_range_m` is a hard limit beyond which only `bearing` is used.
+The fixes go raw to the EKF and to the paper's EWMA baseline
+(onboard/localisation.py, onboard/estimation/).
 
 Frames: world NED, cube = the cube's object frame (tag_layout.py), body, camera.
 """
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, replace
 
 import cv2
@@ -33,7 +33,7 @@ import numpy as np
 from onboard.perception.body_pose import BoxObservation, observe_box
 from onboard.perception.camera_model import CameraInfo
 from onboard.perception.detector import TagDetection
-from onboard.perception.geometry import Pose, euler_zyx, rotation_mean, wrap_pi, yaw_pitch_roll
+from onboard.perception.geometry import Pose, euler_zyx, wrap_pi, yaw_pitch_roll
 from onboard.perception.pose import Attitude, up_in_camera
 from onboard.perception.tag_layout import CubePlacement, TaggedBox, cube_layout
 
@@ -270,48 +270,3 @@ class CubeLocaliser:
         return CubeFix(time_ms, camera.name, c.method, c.north_m, c.east_m, c.heading_rad, c.cov_ne,
                        c.heading_sd_rad, range_m, bearing, obs.tag_ids, float(p_cube[0]), float(p_cube[1]),
                        cube_heading)
-
-
-@dataclass(frozen=True)
-class SmoothedFix:
-    time_boot_ms: int
-    north_m: float
-    east_m: float
-    heading_rad: float | None
-    fixes_used: int
-
-
-class ExponentialFixSmoother:
-    """The paper's smoothing (Section "Localization", Fig. 5): a short buffer of
-    fixes averaged with exponentially decaying weights w = exp(-age / tau), which
-    "balance quick state updates and minimizing outlier positions disturbances".
-    Headings are averaged as rotations (chordal L2 mean), not as angles. It lags a
-    moving boat by about tau; the EKF (onboard/estimation) is the better fusion
-    and takes the raw fixes - this is the baseline it is compared with."""
-
-    def __init__(self, time_constant_s: float = 0.5, window_s: float = 2.0):
-        if not (time_constant_s > 0.0 and window_s > 0.0):
-            raise ValueError("smoother time_constant_s and window_s must be > 0")
-        self.time_constant_s = time_constant_s
-        self.window_s = window_s
-        self._buffer: deque[CubeFix] = deque()
-
-    def add(self, fix: CubeFix) -> SmoothedFix:
-        self._buffer.append(fix)
-        now_ms = max(f.capture_time_boot_ms for f in self._buffer)
-        while self._buffer and now_ms - self._buffer[0].capture_time_boot_ms > self.window_s * 1000.0:
-            self._buffer.popleft()
-        return self.estimate(now_ms)
-
-    def estimate(self, now_ms: int) -> SmoothedFix:
-        fixes = list(self._buffer)
-        ages = np.array([(now_ms - f.capture_time_boot_ms) / 1000.0 for f in fixes])
-        w = np.exp(-np.maximum(ages, 0.0) / self.time_constant_s)
-        north = float(np.dot(w, [f.north_m for f in fixes]) / w.sum())
-        east = float(np.dot(w, [f.east_m for f in fixes]) / w.sum())
-        with_heading = [(wi, f.heading_rad) for wi, f in zip(w, fixes) if f.heading_rad is not None]
-        heading = None
-        if with_heading:
-            R = rotation_mean([euler_zyx(h) for _, h in with_heading], [wi for wi, _ in with_heading])
-            heading = yaw_pitch_roll(R)[0]
-        return SmoothedFix(now_ms, north, east, heading, len(fixes))

@@ -3,7 +3,7 @@
     vision = VisionPipeline(vision_config_from_dict(yaml_section), own_boat_id=3)
     result = vision.process(frame, Attitude(roll, pitch, heading))   # never raises for bad frames
     result = await vision.process_async(frame, attitude)             # the same, off the event loop
-    result.cube_fix, result.smoothed_fix, result.neighbours, result.error
+    result.cube_fix, result.neighbours, result.error
 
 One long-lived detector (chosen in config) serves every frame. The attitude is
 the IMU's at the frame's capture time (the caller looks it up by
@@ -18,7 +18,6 @@ Config (YAML section, SI units, radians; every key optional):
     cube:      enabled, north_m, east_m, down_m, yaw_rad, edge_m, tag_size_m, first_tag_id
     boats:     length_m, beam_m, height_m, tag_size_m
     fix:       method: auto | pose | bearing, far_range_m, corner_sd_px, compass_sd_rad
-    smoothing: time_constant_s, window_s
 """
 from __future__ import annotations
 
@@ -32,8 +31,7 @@ from typing import Any
 
 import cv2
 
-from onboard.perception.cube import (CORNER_SD_PX_BY_DETECTOR, CubeFix, CubeLocaliser, ExponentialFixSmoother,
-                                     FixNoiseModel, SmoothedFix)
+from onboard.perception.cube import CORNER_SD_PX_BY_DETECTOR, CubeFix, CubeLocaliser, FixNoiseModel
 from onboard.perception.detector import DetectorConfig, TagDetection, make_detector
 from onboard.perception.frame import Frame, FrameError, check_gray8
 from onboard.perception.pose import Attitude
@@ -83,18 +81,11 @@ class FixConfig:
 
 
 @dataclass(frozen=True)
-class SmoothingConfig:
-    time_constant_s: float = 0.5
-    window_s: float = 2.0
-
-
-@dataclass(frozen=True)
 class VisionConfig:
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     cube: CubeConfig = field(default_factory=CubeConfig)
     boats: BoatTagConfig = field(default_factory=BoatTagConfig)
     fix: FixConfig = field(default_factory=FixConfig)
-    smoothing: SmoothingConfig = field(default_factory=SmoothingConfig)
 
 
 def _section(cls, data: Any, where: str):
@@ -139,7 +130,7 @@ def vision_config_from_dict(data: dict | None, where: str = "vision") -> VisionC
     if not isinstance(data, dict):
         raise VisionConfigError(f"{where}: expected a mapping")
     sections = {"detector": DetectorConfig, "cube": CubeConfig, "boats": BoatTagConfig,
-                "fix": FixConfig, "smoothing": SmoothingConfig}
+                "fix": FixConfig}
     for key in data:
         if key not in sections:
             raise VisionConfigError(f"{where}.{key}: unknown key (expected one of {', '.join(sections)})")
@@ -149,7 +140,6 @@ def vision_config_from_dict(data: dict | None, where: str = "vision") -> VisionC
         cfg.cube.layout()
         boat_layout(1, cfg.boats.length_m, cfg.boats.beam_m, cfg.boats.height_m, cfg.boats.tag_size_m)
         CubeLocaliser(cfg.cube.placement, cfg.cube.layout(), cfg.fix.far_range_m, method=cfg.fix.method)
-        ExponentialFixSmoother(cfg.smoothing.time_constant_s, cfg.smoothing.window_s)
     except ValueError as exc:
         raise VisionConfigError(f"{where}: {exc}") from None
     return cfg
@@ -161,7 +151,6 @@ class VisionResult:
     camera: str | None
     detections: tuple[TagDetection, ...] = ()
     cube_fix: CubeFix | None = None
-    smoothed_fix: SmoothedFix | None = None
     neighbours: tuple[NeighbourObservation, ...] = ()
     error: str | None = None
     detect_ms: float = 0.0
@@ -179,7 +168,6 @@ class VisionPipeline:
             corner_sd = config.fix.corner_sd_px or CORNER_SD_PX_BY_DETECTOR[config.detector.kind]
             noise = FixNoiseModel(corner_sd_px=corner_sd, compass_sd_rad=config.fix.compass_sd_rad)
             self.localiser = CubeLocaliser(c.placement, c.layout(), config.fix.far_range_m, noise, config.fix.method)
-        self.smoother = ExponentialFixSmoother(config.smoothing.time_constant_s, config.smoothing.window_s)
         b = config.boats
         self._boat_layouts: dict[int, TaggedBox] = {}
         self._boat_dims = (b.length_m, b.beam_m, b.height_m, b.tag_size_m)
@@ -222,11 +210,9 @@ class VisionPipeline:
         try:
             detections = self.detector.detect(image)
             detect_ms = self.detector.last_detect_ms
-            fix = smoothed = None
+            fix = None
             if self.localiser is not None:
                 fix = self.localiser.locate(detections, frame.camera, attitude, frame.capture_time_boot_ms)
-                if fix is not None:
-                    smoothed = self.smoother.add(fix)
             neighbours = observe_neighbours(detections, frame.camera, attitude, frame.capture_time_boot_ms,
                                             self.own_boat_id, self._layout_for)
         except (FrameError, cv2.error, ValueError, FloatingPointError, ArithmeticError,
@@ -235,5 +221,5 @@ class VisionPipeline:
             return VisionResult(frame.capture_time_boot_ms, frame.camera.name,
                                 error=f"{type(exc).__name__}: {exc}")
         self.frames += 1
-        return VisionResult(frame.capture_time_boot_ms, frame.camera.name, tuple(detections), fix, smoothed,
+        return VisionResult(frame.capture_time_boot_ms, frame.camera.name, tuple(detections), fix,
                             tuple(neighbours), None, detect_ms, (time.perf_counter() - start) * 1000.0)

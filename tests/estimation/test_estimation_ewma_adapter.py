@@ -40,6 +40,21 @@ def test_ewma_buffer_length_and_age():
     assert ew.estimate(10.0) is None                                   # all too old
 
 
+def test_ewma_of_cube_fixes_known_answer_and_window():
+    """Two cube fixes half a second apart, then one after the window: the default
+    weights (alpha 0.3) average the two, the late one stands alone."""
+    ew = EwmaBaseline()
+    ew.add_cube(0.0, 0.0, 0.0)
+    ew.add_cube(0.5, 1.0, 2.0)
+    est = ew.estimate(0.5)
+    assert est.north_m == pytest.approx(1.0 / 1.7, abs=1e-12)
+    assert est.east_m == pytest.approx(2.0 / 1.7, abs=1e-12)
+    assert est.samples == 2
+    ew.add_cube(3.0, 5.0, 5.0)
+    est = ew.estimate(3.0)
+    assert est.samples == 1 and est.north_m == 5.0 and est.east_m == 5.0
+
+
 def test_ewma_late_cube_sample_goes_in_at_its_capture_time():
     ew = EwmaBaseline(EwmaConfig(buffer_length=4, alpha=0.5, max_age_s=5.0))
     ew.add_gps(0.0, 0.0, 0.0)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hil_sim.camera.renderer import CameraEffects
-from onboard.perception.cube import CubeFix, CubeLocaliser, ExponentialFixSmoother
+from onboard.perception.cube import CubeLocaliser
 from onboard.perception.detector import AprilTag3Detector
 from onboard.perception.geometry import wrap_pi
 from onboard.perception.pose import Attitude
@@ -67,31 +67,6 @@ def test_without_a_compass_the_pose_method_is_used():
 
 def test_no_cube_tags_no_fix():
     assert CubeLocaliser(CubePlacement()).locate([], CAMERA, Attitude(0, 0, 0), 0) is None
-
-
-def _fake_fix(t_ms, north, east, heading):
-    return CubeFix(t_ms, "front", "pose", north, east, heading, np.eye(2) * 0.01, 0.01, 5.0, 0.0, (0,),
-                   north, east, heading)
-
-
-def test_smoother_exponential_weights_known_answer():
-    s = ExponentialFixSmoother(time_constant_s=0.5, window_s=2.0)
-    s.add(_fake_fix(0, 0.0, 0.0, 0.1))
-    out = s.add(_fake_fix(500, 1.0, 2.0, 0.3))
-    w_old = math.exp(-1.0)                       # 0.5 s old at tau 0.5 s
-    assert abs(out.north_m - 1.0 / (1.0 + w_old)) < 1e-9
-    assert abs(out.east_m - 2.0 / (1.0 + w_old)) < 1e-9
-    assert 0.1 < out.heading_rad < 0.3 and out.fixes_used == 2
-    # fixes older than the window are dropped
-    out = s.add(_fake_fix(3000, 5.0, 5.0, 0.0))
-    assert out.fixes_used == 1 and out.north_m == 5.0
-
-
-def test_smoother_averages_headings_across_the_seam():
-    s = ExponentialFixSmoother()
-    s.add(_fake_fix(0, 0.0, 0.0, math.pi - 0.05))
-    out = s.add(_fake_fix(0, 0.0, 0.0, -math.pi + 0.05))
-    assert abs(abs(out.heading_rad) - math.pi) < 1e-6
 
 
 def test_systematic_error_grows_with_range_and_is_inflated():

@@ -152,7 +152,9 @@ class BoatProcess:
             self.stream.subscribe("frame", self._on_frame)
         elif cfg.is_formation:
             from onboard.mission.formation import FormationMission
-            from onboard.perception.neighbours import HeadingHistory, NeighbourTable, records_from_packet
+            from onboard.perception.attitude_history import AttitudeHistory
+            from onboard.perception.neighbours import NeighbourTable
+            from onboard.perception.record import records_from_packet
             from onboard.perception.stream_client import PerceptionStreamClient
             design = formation_design if formation_design is not None else load_formation_design(cfg)
             speed = cfg.control.speed
@@ -161,7 +163,7 @@ class BoatProcess:
             self.neighbours = NeighbourTable(own_id=cfg.boat_id)
             self._records_from_packet = records_from_packet
             keep_ms = max(_HEADING_HISTORY_MIN_MS, int(round(4000 * cfg.perception.max_age_s)))
-            self.headings = HeadingHistory(keep_ms)
+            self.headings = AttitudeHistory(keep_ms)
             self.stream = PerceptionStreamClient(cfg.perception.url, self.emit, self.error)
             self.stream.subscribe("observations", self._on_observations)
             self.stream.subscribe("frame", self._on_frame)    # `camera` fidelity / a camera service
@@ -239,7 +241,7 @@ class BoatProcess:
             kind = msg.get_type()
             if boat_ms is not None and kind == "ATTITUDE":
                 if self.headings is not None:
-                    self.headings.add(boat_ms, float(msg.yaw))
+                    self.headings.add(boat_ms, float(msg.roll), float(msg.pitch), float(msg.yaw))
                 if self.localiser is not None:
                     self.localiser.add_attitude(boat_ms, float(msg.roll), float(msg.pitch), float(msg.yaw),
                                                 float(msg.yawspeed))
@@ -319,16 +321,8 @@ class BoatProcess:
             fix = out.cube_fix
             if fix is not None:
                 self._tick_fixes.append(fix)
-            if out.result.neighbours and self.neighbours is not None:
-                from onboard.perception.neighbours import record_from_wire
-                records = []
-                for obs in out.result.neighbours:
-                    try:
-                        records.append(record_from_wire(obs.to_wire(), out.capture_ms))
-                    except ValueError as exc:
-                        self._bad_records += 1
-                        self.error("neighbour from a frame", exc)
-                self.neighbours.update(records)
+            if out.neighbours and self.neighbours is not None:
+                self.neighbours.update(out.neighbours)
 
     def _fresh_ms(self) -> int | None:
         """Oldest stamp of the telemetry the next tick waits for (onboard/clock.py tick rule)."""
@@ -450,9 +444,11 @@ class BoatProcess:
         status = None
         neighbours: dict = {}
         try:
-            neighbours = self.neighbours.fresh(now_s, cfg.perception.max_age_s,
-                                               None if attitude is None else attitude.heading_rad,
-                                               self.headings)
+            records = self.neighbours.fresh(now_s, cfg.perception.max_age_s,
+                                            None if attitude is None else attitude.heading_rad,
+                                            self.headings)
+            # the formation mission takes body-frame positions (x, y) only
+            neighbours = {j: (r.x_fwd_m, r.y_stbd_m) for j, r in records.items()}
             ready = self._steering_ready(attitude, now_s)
             if ready:
                 status = self.mission.step(attitude, neighbours, now_s)

@@ -27,85 +27,34 @@ measurement to send", docs/docking.md):
   heading and the compass is not counted twice.
 
 The attitude handed to the vision pipeline is the IMU's at the frame's capture
-time (heading interpolated along the shorter arc between ATTITUDE samples), as
-VisionPipeline.process requires; frames arrive `frame_latency_s` after capture
-and the EKF replays them into its history at their capture time.
+time (perception/attitude_history.py), as VisionPipeline.process requires;
+frames arrive `frame_latency_s` after capture and the EKF replays them into its
+history at their capture time.
 
 `VisionFrontEnd` is usable alone (the formation mission with `camera`
-fidelity needs the neighbour records of VisionResult, not the EKF).
+fidelity needs the neighbour records of each FrameResult, not the EKF).
 """
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
-from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from onboard.angles import wrap_pi
 from onboard.control.own_state import OwnState
 from onboard.estimation import (EkfConfig, EkfEstimate, EwmaBaseline, EwmaConfig, EwmaEstimate,
                                 OwnStateEKF, own_state_from_ekf)
+from onboard.perception.attitude_history import AttitudeHistory
 from onboard.perception.cube import CubeFix
 from onboard.perception.frame import Frame, FrameError, frame_from_packet
 from onboard.perception.pose import Attitude
+from onboard.perception.record import NeighbourRecord
 from onboard.perception.vision import VisionConfig, VisionPipeline, VisionResult
 from onboard.perception.wire import Packet
 
 # A cube_relative covariance is floored at (1 cm)^2 per axis after the compass
 # part is taken out (the fix's own floor, FixNoiseModel.min_position_sd_m).
 _MIN_RELATIVE_VAR_M2 = 1e-4
-
-
-class AttitudeHistory:
-    """Recent IMU attitude samples (boat-clock ms), to look up the attitude at a
-    past capture time. Heading is interpolated along the shorter arc, roll and
-    pitch linearly; outside the kept window the nearest sample is used, but a
-    lookup more than `max_extrapolation_ms` away from every sample is None (the
-    IMU was silent: a fix from a guessed attitude is worse than none)."""
-
-    def __init__(self, keep_ms: int = 3000, max_extrapolation_ms: int = 200):
-        self.keep_ms = keep_ms
-        self.max_extrapolation_ms = max_extrapolation_ms
-        self._t: deque[int] = deque()
-        self._v: deque[tuple[float, float, float]] = deque()    # roll, pitch, heading
-
-    def __len__(self) -> int:
-        return len(self._t)
-
-    def clear(self) -> None:
-        self._t.clear()
-        self._v.clear()
-
-    def add(self, time_ms: int, roll_rad: float, pitch_rad: float, heading_rad: float) -> None:
-        if not all(math.isfinite(v) for v in (roll_rad, pitch_rad, heading_rad)):
-            return
-        if self._t and time_ms <= self._t[-1]:
-            if time_ms == self._t[-1]:
-                self._v[-1] = (roll_rad, pitch_rad, heading_rad)
-            return                                   # out of order: ignore
-        self._t.append(int(time_ms))
-        self._v.append((roll_rad, pitch_rad, heading_rad))
-        while self._t and self._t[0] < time_ms - self.keep_ms:
-            self._t.popleft()
-            self._v.popleft()
-
-    def at(self, time_ms: int) -> Attitude | None:
-        if not self._t:
-            return None
-        t = self._t
-        if time_ms <= t[0] or time_ms >= t[-1]:
-            k = 0 if time_ms <= t[0] else -1
-            if abs(time_ms - t[k]) > self.max_extrapolation_ms:
-                return None
-            r, p, h = self._v[k]
-            return Attitude(r, p, h)
-        k = bisect_right(t, time_ms)
-        t0, t1 = t[k - 1], t[k]
-        (r0, p0, h0), (r1, p1, h1) = self._v[k - 1], self._v[k]
-        a = (time_ms - t0) / (t1 - t0)
-        return Attitude(r0 + a * (r1 - r0), p0 + a * (p1 - p0), wrap_pi(h0 + a * wrap_pi(h1 - h0)))
 
 
 @dataclass
@@ -121,12 +70,14 @@ class FrontEndCounters:
 
 @dataclass(frozen=True)
 class FrameResult:
-    """One frame through the front end. `capture_ms` is on the boat clock;
-    `result` is None only when the frame could not be decoded at all."""
+    """One frame through the front end. `capture_ms` and the neighbour records'
+    capture times are on the boat clock; `result` is None only when the frame
+    could not be decoded at all."""
     capture_ms: int | None
     result: VisionResult | None
     attitude: Attitude | None
     error: str | None = None
+    neighbours: tuple[NeighbourRecord, ...] = ()
 
     @property
     def cube_fix(self) -> CubeFix | None:
@@ -184,7 +135,9 @@ class VisionFrontEnd:
         c.neighbour_records += len(result.neighbours)
         if result.cube_fix is not None:
             c.cube_fixes += 1
-        return FrameResult(capture_ms, result, attitude)
+        neighbours = tuple(r if r.capture_ms == capture_ms else replace(r, capture_ms=capture_ms)
+                           for r in result.neighbours)
+        return FrameResult(capture_ms, result, attitude, None, neighbours)
 
 
 def relative_vector_from_fix(fix: CubeFix, cube_north_m: float, cube_east_m: float,

@@ -7,6 +7,8 @@ how they were chosen.
 
 Frames: truth is world NED; records are in the observer's body frame (x
 forward, y starboard), the only frame the formation controller ever sees.
+They are the boat's own NeighbourRecord (onboard/perception/record.py), and
+their JSON is its wire form.
 """
 from __future__ import annotations
 
@@ -16,6 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from onboard.angles import wrap_pi_array
+from onboard.perception.record import NeighbourRecord
+from onboard.perception.tag_layout import BOAT_TAG_STRIDE
 
 
 @dataclass(frozen=True)
@@ -56,30 +60,17 @@ class RelativeSensorConfig:
     rate_hz: float = 10.0
 
 
-@dataclass(frozen=True)
-class NeighbourRecord:
-    neighbour_id: int
-    tag_id: int
-    capture_time_s: float
-    x_fwd_m: float
-    y_stbd_m: float
-    cov_m2: tuple[float, float, float]   # xx, xy, yy in the body frame
-
-    def to_wire(self) -> dict:
-        return {"neighbour_id": self.neighbour_id, "tag_id": self.tag_id,
-                "x_fwd_m": round(self.x_fwd_m, 4), "y_stbd_m": round(self.y_stbd_m, 4),
-                "cov_m2": [float(f"{c:.3e}") for c in self.cov_m2]}
-
-
 # One record as JSON, written directly: %.4f and %.3e parse back to exactly the
-# floats to_wire() rounds to, at a fraction of json.dumps's cost per record.
+# floats NeighbourRecord.to_wire() rounds to, at a fraction of json.dumps's cost
+# per record. The sensor's records always carry a tag and a covariance.
 _RECORD_JSON = ('{"neighbour_id":%d,"tag_id":%d,"x_fwd_m":%.4f,"y_stbd_m":%.4f,'
                 '"cov_m2":[%.3e,%.3e,%.3e]}')
 
 
 def observations_header_json(time_boot_ms: int, records: list[NeighbourRecord]) -> bytes:
     """The header of an `observations` packet (onboard/perception/wire.py) as JSON
-    text: {"type": "observations", "time_boot_ms": ..., "records": [to_wire()...]}."""
+    text: {"type": "observations", "time_boot_ms": ..., "records": [to_wire()...]}
+    for records with a tag_id and a covariance, as the sensor makes them."""
     body = ",".join([_RECORD_JSON % (r.neighbour_id, r.tag_id, r.x_fwd_m, r.y_stbd_m, *r.cov_m2)
                      for r in records])
     return f'{{"type":"observations","time_boot_ms":{int(time_boot_ms)},"records":[{body}]}}'.encode()
@@ -87,7 +78,7 @@ def observations_header_json(time_boot_ms: int, records: list[NeighbourRecord]) 
 
 def boat_tag_id(boat_id: int) -> int:
     """The tag id the records name a neighbour by (its bow tag; see docs/sensing.md)."""
-    return 10 * boat_id
+    return BOAT_TAG_STRIDE * boat_id
 
 
 @dataclass
@@ -137,10 +128,11 @@ class RelativeSensor:
         xx, xy, yy = (c.tolist() for c in range_bearing_covariance(
             distance[obs_i, obs_j], bearing[obs_i, obs_j], range_sigma[obs_i, obs_j],
             bearing_sigma[obs_i, obs_j]))
+        capture_ms = round(time_s * 1000.0)
         for k, (i, j) in enumerate(zip(obs_i.tolist(), obs_j.tolist())):
             records[boat_ids[i]].append(NeighbourRecord(
-                neighbour_id=boat_ids[j], tag_id=boat_tag_id(boat_ids[j]), capture_time_s=time_s,
-                x_fwd_m=x_fwd[k], y_stbd_m=y_stbd[k], cov_m2=(xx[k], xy[k], yy[k])))
+                neighbour_id=boat_ids[j], capture_ms=capture_ms, x_fwd_m=x_fwd[k], y_stbd_m=y_stbd[k],
+                cov_m2=(xx[k], xy[k], yy[k]), tag_id=boat_tag_id(boat_ids[j])))
         return records
 
     def _occluded(self, distance: np.ndarray, bearing: np.ndarray) -> np.ndarray:

@@ -1,8 +1,7 @@
 """Neighbours from pixels: other boats' tags in a frame become relative-position
-records in our own body frame - the same records (and wire form) as the
-simulator's `sensor` fidelity (hil_sim/sensing/relative_sensor.py, the
-`observations` packets of wire.py), so the formation controller cannot tell
-which fidelity fed it.
+records in our own body frame - the same NeighbourRecord (record.py) as the
+simulator's `sensor` fidelity writes (hil_sim/sensing/relative_sensor.py), so
+the formation controller cannot tell which fidelity fed it.
 
 A neighbour is a tagged box (tag_layout.boat_layout); its tags give its pose in
 our camera (body_pose.observe_box), whose origin is its body origin. With one
@@ -26,6 +25,7 @@ from onboard.perception.body_pose import observe_box
 from onboard.perception.camera_model import CameraInfo
 from onboard.perception.detector import TagDetection
 from onboard.perception.pose import Attitude, up_in_camera
+from onboard.perception.record import NeighbourRecord
 from onboard.perception.tag_layout import TaggedBox, boat_id_of_tag, boat_layout
 
 
@@ -42,30 +42,12 @@ class NeighbourNoiseModel:
     min_position_sd_m: float = 0.02
 
 
-@dataclass(frozen=True)
-class NeighbourObservation:
-    neighbour_id: int
-    tag_id: int                      # the nearest of its tags that was seen
-    capture_time_boot_ms: int
-    x_fwd_m: float                   # its body origin in our body frame
-    y_stbd_m: float
-    cov_m2: tuple[float, float, float]   # xx, xy, yy in our body frame
-    range_m: float
-    tag_ids: tuple[int, ...]
-    camera: str
-
-    def to_wire(self) -> dict:
-        """The record of wire.py's `observations` packets (as relative_sensor writes it)."""
-        return {"neighbour_id": self.neighbour_id, "tag_id": self.tag_id,
-                "x_fwd_m": round(self.x_fwd_m, 4), "y_stbd_m": round(self.y_stbd_m, 4),
-                "cov_m2": [float(f"{c:.3e}") for c in self.cov_m2]}
-
-
 def observe_neighbours(detections: list[TagDetection], camera: CameraInfo, attitude: Attitude,
-                       capture_time_boot_ms: int, own_boat_id: int | None = None,
+                       capture_ms: int, own_boat_id: int | None = None,
                        layout_for: Callable[[int], TaggedBox] = boat_layout,
-                       noise: NeighbourNoiseModel = NeighbourNoiseModel()) -> list[NeighbourObservation]:
-    """One record per neighbouring boat with at least one tag in this frame."""
+                       noise: NeighbourNoiseModel = NeighbourNoiseModel()) -> list[NeighbourRecord]:
+    """One record per neighbouring boat with at least one tag in this frame, stamped
+    capture_ms. A neighbour whose numbers come out non-finite gives no record."""
     by_boat: dict[int, list[TagDetection]] = {}
     for d in detections:
         boat = boat_id_of_tag(d.tag_id)
@@ -98,7 +80,9 @@ def observe_neighbours(detections: list[TagDetection], camera: CameraInfo, attit
             offset = box.length_m / 2.0 if face in (0, 2) else box.width_m / 2.0
             extra += (offset * noise.single_face_yaw_sd_rad) ** 2
         cov = cov + np.eye(2) * extra
-        out.append(NeighbourObservation(boat, nearest.tag_id, capture_time_boot_ms, float(p_body[0]),
-                                        float(p_body[1]), (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])),
-                                        float(math.hypot(p_body[0], p_body[1])), obs.tag_ids, camera.name))
+        numbers = (float(p_body[0]), float(p_body[1]), float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]))
+        if not all(math.isfinite(v) for v in numbers):
+            continue
+        x, y, xx, xy, yy = numbers
+        out.append(NeighbourRecord(boat, capture_ms, x, y, (xx, xy, yy), nearest.tag_id))
     return out

@@ -9,6 +9,8 @@ One long-lived detector (chosen in config) serves every frame. The attitude is
 the IMU's at the frame's capture time (the caller looks it up by
 frame.capture_time_boot_ms). A frame that is not usable (None, wrong type, size
 or dtype) gives a result with `error` set and nothing else - no fix, no crash.
+The neighbour records are stamped with the frame's capture time (its clock:
+VisionFrontEnd, onboard/localisation.py, moves them to the boat clock).
 
 Config (YAML section, SI units, radians; every key optional):
     detector:  kind: apriltag3 | aruco, quad_decimate, nthreads, quad_sigma,
@@ -35,10 +37,11 @@ from onboard.perception.cube import CORNER_SD_PX_BY_DETECTOR, CubeFix, CubeLocal
 from onboard.perception.detector import DetectorConfig, TagDetection, make_detector
 from onboard.perception.frame import Frame, FrameError, check_gray8
 from onboard.perception.pose import Attitude
+from onboard.perception.record import NeighbourRecord
 from onboard.perception.tag_layout import (DEFAULT_BOAT_BOX_HEIGHT_M, DEFAULT_BOAT_TAG_SIZE_M, DEFAULT_CUBE_EDGE_M,
                                            DEFAULT_CUBE_TAG_SIZE_M, CubePlacement, TaggedBox, boat_layout,
                                            cube_layout)
-from onboard.perception.tag_neighbours import NeighbourObservation, observe_neighbours
+from onboard.perception.tag_neighbours import observe_neighbours
 
 
 class VisionConfigError(ValueError):
@@ -151,7 +154,7 @@ class VisionResult:
     camera: str | None
     detections: tuple[TagDetection, ...] = ()
     cube_fix: CubeFix | None = None
-    neighbours: tuple[NeighbourObservation, ...] = ()
+    neighbours: tuple[NeighbourRecord, ...] = ()
     error: str | None = None
     detect_ms: float = 0.0
     total_ms: float = 0.0

@@ -1,5 +1,5 @@
-"""The pure pieces of onboard/localisation.py: the attitude history, a bearing fix
-turned back into a camera vector, the routing of fixes into the EKF, the GNSS
+"""The pure pieces of onboard/localisation.py: a bearing fix turned back into a
+camera vector, the routing of fixes into the EKF, the GNSS
 reader, and the GPS-only baseline."""
 from __future__ import annotations
 
@@ -10,28 +10,11 @@ import pytest
 
 from hil_sim.autopilot.geo import ned_to_latlon
 from onboard.estimation import EkfConfig
-from onboard.localisation import (AttitudeHistory, GpsFixReader, Localiser, VisionFrontEnd,
-                                  relative_vector_from_fix)
+from onboard.localisation import GpsFixReader, Localiser, VisionFrontEnd, relative_vector_from_fix
 from onboard.perception.cube import CubeFix
 from onboard.perception.vision import vision_config_from_dict
 
 HOME = (32.7060, -97.1895)
-
-
-def test_attitude_history_interpolates_on_the_short_arc_and_refuses_to_guess():
-    h = AttitudeHistory(keep_ms=1000, max_extrapolation_ms=100)
-    assert h.at(0) is None
-    h.add(1000, 0.0, 0.0, math.radians(179.0))
-    h.add(1050, 0.02, 0.0, math.radians(-179.0))      # crossed +-180 to starboard
-    mid = h.at(1025)
-    assert abs(math.degrees(mid.heading_rad)) == pytest.approx(180.0, abs=1e-6)   # not 0: the short arc
-    assert mid.roll_rad == pytest.approx(0.01)
-    assert h.at(1120).heading_rad == pytest.approx(math.radians(-179.0))   # nearest, within 100 ms
-    assert h.at(1200) is None                                            # IMU silent: no guess
-    h.add(1040, 0.0, 0.0, 1.0)                                           # out of order: ignored
-    assert h.at(1050).heading_rad == pytest.approx(math.radians(-179.0))
-    h.add(3000, 0.0, 0.0, 0.5)                                           # the window moves on
-    assert len(h) == 1
 
 
 def _bearing_fix(north, east, heading, cube=(0.0, 0.0), sd_along=0.05, sd_across=0.02, compass_sd=0.0):

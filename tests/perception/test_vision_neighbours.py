@@ -5,10 +5,10 @@ import math
 
 from hil_sim.camera.renderer import CameraEffects
 from hil_sim.camera.stream import CameraRig, RigCamera, scene_objects
-from hil_sim.sensing.relative_sensor import NeighbourRecord
 from hil_sim.truth import VehicleTruth
 from onboard.perception.camera_model import MountPose, default_camera
 from onboard.perception.pose import Attitude
+from onboard.perception.record import NeighbourRecord
 from onboard.perception.vision import VisionConfig, VisionPipeline
 
 
@@ -40,11 +40,8 @@ def test_boats_in_view_become_records_near_the_truth():
         assert err < 0.15, (boat, err)
         sd = math.sqrt(obs.cov_m2[0] + obs.cov_m2[2])
         assert err < 4 * sd + 0.02                   # the covariance is not overconfident
-        assert obs.capture_time_boot_ms == 1000
-    # the same record shape as the `sensor` fidelity's
-    wire = seen[2].to_wire()
-    reference = NeighbourRecord(2, 20, 1.0, 1.0, 2.0, (0.1, 0.0, 0.1)).to_wire()
-    assert set(wire) == set(reference)
+        assert obs.capture_ms == 1000 and isinstance(obs, NeighbourRecord)
+        assert obs.tag_id // 10 == boat
 
 
 def test_own_tags_are_ignored_even_if_seen():

@@ -9,6 +9,7 @@ from hil_sim.sensing.relative_sensor import (CameraFov, RelativeSensor, Relative
                                              observations_header_json,
                                              range_bearing_covariance,
                                              relative_sensor_config_from_mapping)
+from onboard.perception.record import NeighbourRecord, record_from_wire, records_from_packet
 
 EXACT = dict(range_sigma_floor_m=0.0, range_sigma_per_m2=0.0, bearing_sigma_rad=0.0,
              bearing_sigma_per_m_rad=0.0, dropout_probability=0.0)
@@ -86,15 +87,21 @@ def test_covariance_is_radial_along_the_line_of_sight():
 
 
 def test_the_written_json_header_parses_to_exactly_the_rounded_records():
+    """The fast writer writes the boat's own wire form (NeighbourRecord.to_wire),
+    and the boat reads back the records the sensor made, rounded."""
     import json
     rng = np.random.default_rng(4)
     n = 9
     records = observe(RelativeSensorConfig(), rng.uniform(0, 25, n), rng.uniform(0, 25, n),
                       rng.uniform(-3.2, 3.2, n), seed=4)
     for boat_id, mine in records.items():
+        assert all(isinstance(r, NeighbourRecord) and r.capture_ms == 1000 for r in mine)
         parsed = json.loads(observations_header_json(1234, mine))
         assert parsed == {"type": "observations", "time_boot_ms": 1234,
                           "records": [r.to_wire() for r in mine]}
+        back, problems = records_from_packet(parsed, offset_ms=-234)
+        assert problems == []
+        assert back == [record_from_wire(r.to_wire(), 1000) for r in mine]
     assert sum(len(r) for r in records.values()) > 20      # enough records to mean something
     assert json.loads(observations_header_json(5, [])) == {"type": "observations", "time_boot_ms": 5,
                                                            "records": []}

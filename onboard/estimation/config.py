@@ -134,7 +134,7 @@ class CubeNoiseConfig:
 
     sigma(d) = base + linear*d + quadratic*d^2 at range d (m). Range error of a
     tag pose grows ~d^2 (pixel noise over focal length times tag size); lateral
-    error of a range-and-bearing fix grows ~d (bearing noise). Defaults: the issue's
+    error of a range-and-bearing fix grows ~d (bearing noise). Defaults: a
     goal of <= 1% median range error at 30 m means sigma(30) ~ 0.3/0.674 = 0.45 m
     -> quadratic ~ 5e-4 1/m. Placeholders until `scarab bench tags` measures them.
     """
@@ -146,7 +146,7 @@ class CubeNoiseConfig:
     pose_heading_sigma_base_rad: float = math.radians(1.0)
     pose_heading_sigma_per_m_rad: float = math.radians(0.3)
     # Heading from a cube pose is used only up to this range: beyond it, the inverted
-    # rotation of a far tag is worse than the compass (issue 4, item 3).
+    # rotation of a far tag is worse than the compass.
     pose_heading_max_range_m: float = 15.0
     use_pose_heading: bool = True
     # cube_relative (body-frame vector to the cube centre): along the line of sight

@@ -327,7 +327,7 @@ class CubeRelativeMeasurement:
     y starboard, horizontal, from the body origin; the caller removes the camera
     mount offset), against the cube's known world position. The model is
     h(x) = R(psi)^T (p_cube - p_boat): range and bearing together with the filter's
-    own heading, which is how the issue asks far fixes to be used."""
+    own heading, which keeps a far fix's compass-free accuracy."""
     time_s: float
     fwd_m: float
     stbd_m: float

@@ -161,7 +161,7 @@ class CameraInfo:
             raise CameraModelError(f"frame header has a bad camera field: {exc}") from None
 
 
-# The project's default camera (issue 4): 1280 x 720, 60 deg horizontal field of
+# The project's default camera: 1280 x 720, 60 deg horizontal field of
 # view, no distortion, 0.4 m above the waterline at the bow, looking ahead.
 DEFAULT_WIDTH_PX = 1280
 DEFAULT_HEIGHT_PX = 720

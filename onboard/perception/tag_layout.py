@@ -32,7 +32,7 @@ BOAT_TAG_STRIDE = 10
 TAG36H11_CODES = 587
 MAX_BOAT_ID = (TAG36H11_CODES - 4) // BOAT_TAG_STRIDE     # 58: its face-3 tag is 583
 
-# Default docking cube (assumed, issue 4): 0.6 m tags (black-square edge) on a
+# Default docking cube (assumed): 0.6 m tags (black-square edge) on a
 # 0.8 m cube, which leaves the one-cell (0.075 m) white border the tag needs.
 DEFAULT_CUBE_EDGE_M = 0.8
 DEFAULT_CUBE_TAG_SIZE_M = 0.6

@@ -1,6 +1,6 @@
 """The `camera` fidelity's neighbour records measured against the truth, to set
-the `sensor` fidelity's model (hil_sim/sensing/relative_sensor.py, docs/sensing.md)
-- issue 4, item 5. Run it:
+the `sensor` fidelity's model (hil_sim/sensing/relative_sensor.py, docs/sensing.md).
+Run it:
 
     python tests/localisation/sensing_calibration.py [--trials 20] [--out DIR]
 

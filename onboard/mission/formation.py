@@ -22,12 +22,14 @@ from onboard.formation.gain_design import GainDesign, GainDesignError, load_gain
 from onboard.formation.shapes import ShapeError
 from onboard.mission.base import Guidance, Mission, attitude_log_fields
 from onboard.mission.formation_guidance import FormationGuidance, FormationStatus
+from onboard.perception.attitude_history import AttitudeHistory
 from onboard.perception.frame_queue import process_frames
-from onboard.perception.neighbours import HeadingHistory, NeighbourTable, record_from_wire
+from onboard.perception.neighbours import NeighbourTable
 
-# Heading history kept for the rotation compensation of neighbour records: well past
-# any perception.max_age_s that makes sense (records older than that are dropped).
-_HEADING_HISTORY_MIN_MS = 2000
+# Attitude history kept for the camera frames and the rotation compensation of
+# neighbour records: well past any perception.max_age_s that makes sense (records
+# older than that are dropped) and any frame latency.
+_ATTITUDE_HISTORY_MIN_MS = 3000
 
 
 @dataclass(frozen=True)
@@ -108,8 +110,8 @@ class FormationMission(Mission):
         self.guidance = FormationGuidance(self.cfg.design, boat.boat_id, dict(self.cfg.control_overrides),
                                           reverse_thrust=boat.control.speed.reverse_thrust)
         self.neighbours = NeighbourTable(own_id=boat.boat_id)
-        keep_ms = max(_HEADING_HISTORY_MIN_MS, int(round(4000 * boat.perception.max_age_s)))
-        self.headings = HeadingHistory(keep_ms)
+        keep_ms = max(_ATTITUDE_HISTORY_MIN_MS, int(round(4000 * boat.perception.max_age_s)))
+        self.attitudes = AttitudeHistory(keep_ms)     # for the table and the camera pipeline
         self.front_end = None           # made at the first camera frame
         self.seen: dict = {}            # this tick's fresh neighbours
         self.status: FormationStatus | None = None
@@ -119,16 +121,14 @@ class FormationMission(Mission):
     # ------------------------------------------------------------------ inputs
     def on_message(self, msg: Any, kind: str, boat_ms: int | None) -> None:
         if boat_ms is not None and kind == "ATTITUDE":
-            self.headings.add(boat_ms, float(msg.yaw))
-            if self.front_end is not None:
-                self.front_end.add_attitude(boat_ms, float(msg.roll), float(msg.pitch), float(msg.yaw))
+            self.attitudes.add(boat_ms, float(msg.roll), float(msg.pitch), float(msg.yaw))
 
     def on_neighbour_records(self, records: list) -> None:
         self.neighbours.update(records)
 
     def _process_frames(self, frames: list) -> None:
         """Every frame received since the last tick through the camera pipeline: its
-        neighbour records into the table."""
+        neighbour records (on the boat clock) into the table, as they are."""
         self._tick_frames = len(frames)
         self._tick_detect_ms = 0.0
         if not frames:
@@ -136,23 +136,13 @@ class FormationMission(Mission):
         if self.front_end is None:
             from onboard.localisation import VisionFrontEnd
             from onboard.perception.vision import VisionConfig
-            self.front_end = VisionFrontEnd(self.host.cfg.vision or VisionConfig(), self.host.cfg.boat_id)
-            telemetry = self.host.telemetry
-            if telemetry.attitude is not None:    # so the first frames find an attitude
-                heading, _ = telemetry.attitude
-                self.front_end.add_attitude(telemetry.attitude_ms, 0.0, 0.0, heading)
+            self.front_end = VisionFrontEnd(self.host.cfg.vision or VisionConfig(), self.host.cfg.boat_id,
+                                            attitudes=self.attitudes)
         offset_ms = self.host.clock.offset_ms
         results, self._tick_detect_ms = process_frames(
             frames, lambda packet: self.front_end.process_packet(packet, offset_ms), self.host.error)
         for out in results:
-            if out.result.neighbours:
-                records = []
-                for obs in out.result.neighbours:
-                    try:
-                        records.append(record_from_wire(obs.to_wire(), out.capture_ms))
-                    except ValueError as exc:
-                        self.host.error("neighbour from a frame", exc)
-                self.neighbours.update(records)
+            self.neighbours.update(out.neighbours)
 
     # ------------------------------------------------------------------ the tick
     def prepare(self, now_s: float, frames: list) -> None:
@@ -161,7 +151,7 @@ class FormationMission(Mission):
         self._process_frames(frames)
         attitude = self.steering_state()
         self.seen = self.neighbours.fresh(now_s, self.host.cfg.perception.max_age_s,
-                                          None if attitude is None else attitude.heading_rad, self.headings)
+                                          None if attitude is None else attitude.heading_rad, self.attitudes)
 
     def steering_state(self) -> AttitudeState | None:
         return self.host.telemetry.attitude_state()
@@ -180,7 +170,7 @@ class FormationMission(Mission):
             perception="connected" if self.host.perception_connected else "down",
             obs_age_s=None if newest is None else _r(now_s - newest / 1000.0, 3),
             neighbours=sorted(seen),
-            neighbour_body_m=[[_r(seen[j][0], 3), _r(seen[j][1], 3)] for j in sorted(seen)],
+            neighbour_body_m=[[_r(seen[j].x_fwd_m, 3), _r(seen[j].y_stbd_m, 3)] for j in sorted(seen)],
         )
         if self.front_end is not None:
             rec.update(frames=self._tick_frames, detect_ms=_r(self._tick_detect_ms, 2))
@@ -213,9 +203,7 @@ class FormationMission(Mission):
 
     def reset(self) -> None:
         self.neighbours.clear()
-        self.headings.clear()
-        if self.front_end is not None:
-            self.front_end.reset()
+        self.attitudes.clear()
 
     def close(self) -> None:
         if self.front_end is not None:

@@ -13,7 +13,7 @@ import asyncio
 from typing import Any, Callable
 
 from onboard.perception.frame_queue import FrameQueue
-from onboard.perception.neighbours import records_from_packet
+from onboard.perception.record import records_from_packet
 from onboard.perception.stream_client import PerceptionStreamClient
 
 # Log at most this many bad-record events (then only count them).

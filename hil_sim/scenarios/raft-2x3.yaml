@@ -30,8 +30,8 @@ boat_config:
   # give it every sample it uses, and halve the telemetry each boat parses.
   autopilot:
     stream_rate_hz: 10
-  # The bay's calibration (python -m tests.formation.calibrate_bay; checked by
-  # tests/formation/test_bay_calibration.py): without GPS the formation mission's
+  # The bay's calibration (python -m tools.calibrate_bay; checked by
+  # tests/onboard/formation/test_bay_calibration.py): without GPS the formation mission's
   # speed is open loop, so the feed-forward map IS the speed. Steady straight runs
   # at fixed throttles, ahead and astern, in calm water give the map; reverse points
   # and throttle_min -1 let the mission brake and back. A coast-down gives the surge

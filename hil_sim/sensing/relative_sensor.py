@@ -34,7 +34,7 @@ class RelativeSensorConfig:
     cameras: tuple[CameraFov, ...] = (CameraFov(0.0, 90.0), CameraFov(90.0, 90.0),
                                       CameraFov(180.0, 90.0), CameraFov(-90.0, 90.0))
     # Numbers calibrated against the camera fidelity on the swarm's rig (90 deg
-    # cameras, 0.4 m boat tags, daylight; tests/localisation/sensing_calibration.py,
+    # cameras, 0.4 m boat tags, daylight; tools/sensing_calibration.py,
     # docs/docking.md "Camera against sensor fidelity"): detection was 100 % to 21 m,
     # ~75 % at 25 m, ~0 at 30 m; here every neighbour within range_full_detection_m
     # is detected, and beyond it the chance falls as 1 - ((d - full)/(max - full))^2

@@ -4,7 +4,7 @@ Pure; the mission plug-in around it is onboard/mission/formation.py.
 Each control tick it gets ONLY the boat's attitude (autopilot heading and gyro
 yaw rate) and the neighbours in view as body-frame positions {id: (x_fwd_m,
 y_stbd_m)}; there is no position, no velocity and no GPS in its inputs, so it
-cannot use them (tests/sim/test_swarm_formation.py: the same run converges with
+cannot use them (tests/hil_sim/test_swarm_formation.py: the same run converges with
 the GPS off, with each boat's heading reference rotated by a random angle, and
 with the simulator's world frame shifted).
 

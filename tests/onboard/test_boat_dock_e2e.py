@@ -1,5 +1,5 @@
 """End to end, the dock: `scarab swarm` on a short dock scenario
-(tests/localisation/data/dock-short.yaml: GPS off, the cube 16 m away, 0.2 m/s
+(tests/data/dock-short.yaml: GPS off, the cube 16 m away, 0.2 m/s
 current): the real boat process localises on the rendered cube through the
 real detector and EKF, reaches the stand-off point and holds it. Scored from
 the simulator's truth and the boat's own log, not only from metrics.json."""
@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 pytestmark = pytest.mark.timeout(240)
-SCENARIO = Path(__file__).resolve().parents[1] / "localisation" / "data" / "dock-short.yaml"
+SCENARIO = Path(__file__).resolve().parents[1] / "data" / "dock-short.yaml"
 PORT_BASE = 24350
 
 

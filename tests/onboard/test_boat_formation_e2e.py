@@ -1,5 +1,5 @@
 """End to end, boat side of the swarm: `scarab swarm` on a small formation
-scenario (tests/onboard/data/formation-triangle.yaml: three bays from random
+scenario (tests/data/formation-triangle.yaml: three bays from random
 starts, GPS off, every compass rotated by its own random angle, the world frame
 shifted by hundreds of metres, light wind and current, neighbours only through
 the sensor-fidelity perception stream). The boats must form the triangle; the

@@ -6,8 +6,8 @@ import shutil
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-TRIANGLE_SHAPE = HERE / "data" / "triangle.yaml"
-TRIANGLE_SCENARIO = HERE / "data" / "formation-triangle.yaml"
+TRIANGLE_SHAPE = HERE.parent / "data" / "triangle.yaml"
+TRIANGLE_SCENARIO = HERE.parent / "data" / "formation-triangle.yaml"
 
 
 @functools.lru_cache(maxsize=None)

@@ -19,10 +19,10 @@ Here the "water" is the simulator's hull (hil_sim/boats/<model>.yaml, calm, no
 wind) and the throttle goes through the emulated autopilot's motor output
 (hil_sim/autopilot/mixer.py with the bay's parameter file), so the figures are
 what the boat process's throttle really gets. The formation scenarios carry the
-result in their boat_config; tests/formation/test_bay_calibration.py re-measures
+result in their boat_config; tests/onboard/formation/test_bay_calibration.py re-measures
 and checks them.
 
-    python -m tests.formation.calibrate_bay [MODEL]     # prints the YAML to paste
+    python -m tools.calibrate_bay [MODEL]     # prints the YAML to paste
 """
 from __future__ import annotations
 

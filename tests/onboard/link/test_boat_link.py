@@ -1,6 +1,6 @@
 """The boat process against a real MAVLink peer in another process, over UDP.
 
-Each test starts `python -m onboard.app` and tests/onboard/mavlink_peer.py as
+Each test starts `python -m onboard.app` and tests/harness/mavlink_peer.py as
 separate OS processes on a free port, and reads the boat's stdout and JSON log.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The formation core closed around a kinematic swarm (tests/formation/kinematic_sim.py):
+"""The formation core closed around a kinematic swarm (tests/harness/kinematic_sim.py):
 convergence from random starts, invariance to each boat's heading reference and to the
 world frame, collision avoidance, missing neighbours."""
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 from onboard.formation.params import params_for_shape
 from onboard.formation.metrics import convergence_time_s
 
-from .kinematic_sim import random_start, simulate
+from kinematic_sim import random_start, simulate
 
 TOLERANCE_M = 0.1
 HULL_RADIUS_M = 0.6          # hil_sim/boats/bay.yaml: 1.2 m long -> circumscribed circle

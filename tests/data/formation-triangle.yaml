@@ -10,7 +10,7 @@ seed: 1
 duration_s: 120
 world_offset_ned_m: [250.0, -130.0]
 fleet:
-  shape: tests/onboard/data/triangle.yaml
+  shape: tests/data/triangle.yaml
   start_box_m: [16.0, 16.0]
   min_start_separation_m: 5.0
   gps: false

@@ -2,7 +2,7 @@
 the `sensor` fidelity's model (hil_sim/sensing/relative_sensor.py, docs/sensing.md).
 Run it:
 
-    python tests/localisation/sensing_calibration.py [--trials 20] [--out DIR]
+    python tools/sensing_calibration.py [--trials 20] [--out DIR]
 
 A neighbouring bay (0.4 m tags on a 1.2 x 0.5 x 0.5 m box, random heading) is
 rendered in one camera of the swarm's all-round rig (four 1280 x 720 cameras,
@@ -12,7 +12,7 @@ daylight sensor noise; the frame goes through the boat's VisionPipeline, and its
 record (x_fwd_m, y_stbd_m of the neighbour's hull centre in our body frame) is
 compared with the truth. Per cell: detection rate, range error (mean, sd) and
 bearing error sd, from our body origin as the sensor model defines them, and the
-model's own sigma at that range for comparison. tests/localisation/
+model's own sigma at that range for comparison. tests/onboard/localisation/
 test_loc_sensing_calibration.py runs two cells of it.
 """
 from __future__ import annotations

@@ -9,7 +9,7 @@ from onboard.field.params_command import NAV_OVERLAYS, render_to_text
 from onboard.field.parm_file import parse_parm_text, read_parm_file
 from onboard.field.rover_params import ROVER_4_5, ROVER_4_7, load_rover_params, problem_with
 
-FIRMWARE_PARAMS = Path(__file__).resolve().parents[2] / "firmware_params"
+FIRMWARE_PARAMS = Path(__file__).resolve().parents[3] / "firmware_params"
 ROVER = load_rover_params(ROVER_4_5)
 ROVER_47 = load_rover_params(ROVER_4_7)
 # In the 4.7 list (one board's full set) a feature's parameters appear only once the

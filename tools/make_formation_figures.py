@@ -1,6 +1,6 @@
 """Draw the figures of docs/formation.md (not a test):
 
-    .venv/bin/python tests/formation/make_figures.py [OUT_DIR]   (default docs/img)
+    .venv/bin/python tools/make_formation_figures.py [OUT_DIR]   (default docs/img)
 
 shapes.png              every shipped shape, its sensing graph and gain margin
 kinematic-<shape>.png   a kinematic run like the paper's Figures 1/9 (start, middle,
@@ -17,10 +17,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
+REPO = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(REPO), str(REPO / "tests" / "harness")]
 
-from formation.kinematic_sim import random_start, simulate  # noqa: E402
+from kinematic_sim import random_start, simulate  # noqa: E402
 from onboard.formation.gain_design import design_gains  # noqa: E402
 from onboard.formation.metrics import convergence_time_s  # noqa: E402
 from onboard.formation.params import params_for_shape  # noqa: E402
@@ -103,7 +103,7 @@ def draw_run(out: Path, name: str, seed: int) -> str:
 
 
 def main(argv: list[str]) -> int:
-    out = Path(argv[1]) if len(argv) > 1 else HERE.parent.parent / "docs" / "img"
+    out = Path(argv[1]) if len(argv) > 1 else REPO / "docs" / "img"
     out.mkdir(parents=True, exist_ok=True)
     draw_shapes(out)
     for name in ("raft-2x3", "x-5"):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from bench_vessel_step import microseconds_per_step
+from tools.bench_vessel_step import microseconds_per_step
 
 
 @pytest.mark.slow

@@ -1,5 +1,5 @@
 """Time one Vessel.step with the full environment (current field, gusty wind,
-20 wave components). Run: .venv/bin/python tests/physics/bench_vessel_step.py
+20 wave components). Run: .venv/bin/python tools/bench_vessel_step.py
 Prints microseconds per step; docs/physics.md records the figure."""
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from ap_helpers import Runner, make_core
 from hil_sim.autopilot.params import ParamFileError, ParamTable, ParamType, default_params_path
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 
 def test_packaged_default_is_the_firmware_params_file():

@@ -1,4 +1,4 @@
-"""The bay's calibration (tests/formation/calibrate_bay.py) and what the formation
+"""The bay's calibration (tools/calibrate_bay.py) and what the formation
 scenarios carry: measured again here, so a change to the hull or the autopilot's
 motor output that makes the scenarios' map stale fails this test. And the surge
 model (onboard/control/speed.py) checked against the simulator's hull, driven
@@ -15,7 +15,7 @@ from hil_sim.physics.vessel import Vessel
 from hil_sim.scenario import load_scenario
 from onboard.control.speed import SurgeModel, interpolate_feedforward
 
-from .calibrate_bay import DT_S, calibrate, thruster_commands
+from tools.calibrate_bay import DT_S, calibrate, thruster_commands
 
 FORMATION_SCENARIOS = ("raft-2x3", "x-5", "grid-3x3", "grid-5x5")
 

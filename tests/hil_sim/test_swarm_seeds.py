@@ -1,5 +1,5 @@
 """Every formation scenario forms and holds over many seeds, on the full
-simulator (slow: `pytest -m slow tests/sim/test_swarm_seeds.py`, about 15-30
+simulator (slow: `pytest -m slow tests/hil_sim/test_swarm_seeds.py`, about 15-30
 minutes on two cores): raft-2x3 and x-5 over seeds 1..20 each, grid-3x3 and
 grid-5x5 over a few (grid-5x5's include the two where boats are cut off and must
 search), every run to `e_f` < 0.1 m held for the scenario's 20 s, with no collision.
@@ -9,7 +9,7 @@ over UDP, neighbour records over TCP), one after the other. The table of every
 run is written to $SCARAB_SEED_TABLE_DIR (default: pytest's tmp dir) as
 `<shape>.md` and `<shape>.json`, and printed.
 
-    python -m tests.sim.test_swarm_seeds raft-2x3 1-20 [--port-base 22550] [--out DIR]
+    python -m tests.hil_sim.test_swarm_seeds raft-2x3 1-20 [--port-base 22550] [--out DIR]
 runs the same sweep outside pytest.
 """
 from __future__ import annotations

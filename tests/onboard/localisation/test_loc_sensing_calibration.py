@@ -5,7 +5,7 @@ longer sees a 0.4 m tag reliably, which the sensor model's 40 m range does not
 know (docs/docking.md "Camera against sensor fidelity")."""
 from __future__ import annotations
 
-from sensing_calibration import measure_cell
+from tools.sensing_calibration import measure_cell
 
 
 def test_near_neighbours_are_seen_every_time_and_better_than_the_sensor_model_says():

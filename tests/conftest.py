@@ -1,0 +1,12 @@
+"""The suite's layout mirrors the packages (tests/onboard/<room>, tests/hil_sim/<room>);
+the shared test harnesses live in tests/harness and the test data in tests/data.
+Both the harnesses and the repository root (for tools/) are put on the import path."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+TESTS = Path(__file__).resolve().parent
+for path in (TESTS / "harness", TESTS.parent):
+    if str(path) not in sys.path:
+        sys.path.insert(0, str(path))

@@ -19,12 +19,12 @@ measurement to send", docs/docking.md):
   known world pose) is a `cube_pose`: position, and the tags' heading, which the
   EKF uses only within `cube.pose_heading_max_range_m`. Its position does not
   depend on the compass.
-- a `bearing` fix (the tags' range and bearing turned into the world with the
-  compass) is sent as what the camera measured, a `cube_relative` body-frame
-  vector from the body origin to the cube centre: the compass rotation is undone
-  with the same heading that made it, and the compass part of the fix's
-  covariance is taken out, so the filter combines the vector with its own
-  heading and the compass is not counted twice.
+- a `bearing` fix (the tags' range and bearing) is sent as what the camera
+  measured, a `cube_relative`: its level body frame vector from the body origin
+  to the seen tags' centre (CubeFix.body_vector), with its covariance without
+  the compass, so the filter combines the vector with its own heading and the
+  compass is not counted twice. Its world position (with the compass) goes to
+  the EWMA baseline only.
 
 The attitude handed to the vision pipeline is the IMU's at the frame's capture
 time (perception/attitude_history.py), as VisionPipeline.process requires;
@@ -39,8 +39,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-import numpy as np
-
 from onboard.control.own_state import OwnState
 from onboard.estimation import (EkfConfig, EkfEstimate, EwmaBaseline, EwmaConfig, EwmaEstimate,
                                 OwnStateEKF, own_state_from_ekf)
@@ -51,11 +49,6 @@ from onboard.perception.pose import Attitude
 from onboard.perception.record import NeighbourRecord
 from onboard.perception.vision import VisionConfig, VisionPipeline, VisionResult
 from onboard.perception.wire import Packet
-
-# A cube_relative covariance is floored at (1 cm)^2 per axis after the compass
-# part is taken out (the fix's own floor, FixNoiseModel.min_position_sd_m).
-_MIN_RELATIVE_VAR_M2 = 1e-4
-
 
 @dataclass
 class FrontEndCounters:
@@ -149,30 +142,6 @@ class VisionFrontEnd:
         return FrameResult(capture_ms, result, attitude, None, neighbours)
 
 
-def relative_vector_from_fix(fix: CubeFix, cube_north_m: float, cube_east_m: float,
-                             heading_rad: float, compass_sd_rad: float) -> tuple[np.ndarray, np.ndarray]:
-    """A `bearing` fix back into what the camera measured: the vector from the
-    body origin to the cube centre in the level body frame (x forward, y
-    starboard), and its 2x2 covariance without the compass.
-
-    The fix was p = p_cube - R(heading) v (plus the small offset of the tags from
-    the cube centre), so v = R(heading)^T (p_cube - p) with the same heading. Its
-    covariance R^T C R holds the compass part sd^2 (S v)(S v)^T, S = d R / d psi in
-    body axes (a quarter turn); that part is subtracted and the result floored so
-    it stays positive definite."""
-    c, s = math.cos(heading_rad), math.sin(heading_rad)
-    rot = np.array([[c, -s], [s, c]])                       # body -> world (2-D)
-    d_world = np.array([cube_north_m - fix.north_m, cube_east_m - fix.east_m])
-    v = rot.T @ d_world
-    cov = rot.T @ np.asarray(fix.cov_ne_m2, dtype=float) @ rot
-    sv = np.array([-v[1], v[0]])
-    cov = cov - compass_sd_rad ** 2 * np.outer(sv, sv)
-    cov = 0.5 * (cov + cov.T)
-    w, q = np.linalg.eigh(cov)
-    cov = q @ np.diag(np.maximum(w, _MIN_RELATIVE_VAR_M2)) @ q.T
-    return v, cov
-
-
 @dataclass(frozen=True)
 class LocalisationEstimate:
     """Everything the localiser believes at `time_s`."""
@@ -209,10 +178,6 @@ class Localiser:
         self.gps_only_baseline = gps_only_baseline
         self.gps_only: OwnStateEKF | None = None       # made at the first GPS fix
         self._last_attitude: tuple[float, float, float] | None = None   # t_s, heading, yaw rate
-        cube = front_end.config.cube
-        self.cube_north_m = cube.north_m
-        self.cube_east_m = cube.east_m
-        self.compass_sd_rad = front_end.config.fix.compass_sd_rad
         self.counters = LocaliserCounters()
 
     # ------------------------------------------------------------------ inputs
@@ -261,15 +226,18 @@ class Localiser:
     def _use(self, out: FrameResult) -> FrameResult:
         fix = out.cube_fix
         if fix is not None:
-            self.add_cube_fix(fix, out.capture_ms / 1000.0, out.attitude.heading_rad)
+            self.add_cube_fix(fix, out.capture_ms / 1000.0)
         return out
 
-    def add_cube_fix(self, fix: CubeFix, capture_s: float, attitude_heading_rad: float | None) -> str:
-        """A cube fix (captured at capture_s, boat clock) into the EKF and the EWMA."""
+    def add_cube_fix(self, fix: CubeFix, capture_s: float) -> str:
+        """A cube fix (captured at capture_s, boat clock) into the EKF and the EWMA:
+        a bearing fix as the level body frame vector it measured, turned into the
+        world only by the EKF's model with the filter's own heading."""
         c = self.counters
         c.last_cube_fix_s = capture_s if c.last_cube_fix_s is None else max(c.last_cube_fix_s, capture_s)
         self.ewma.add_cube(capture_s, fix.north_m, fix.east_m)
-        if fix.method == "pose" or attitude_heading_rad is None:
+        body = fix.body_vector
+        if body is None:
             c.pose_fixes += 1
             outcome = self.ekf.update_cube_fix(capture_s, fix.north_m, fix.east_m, fix.range_m,
                                                heading_rad=fix.heading_rad,
@@ -277,10 +245,8 @@ class Localiser:
                                                heading_sigma_rad=fix.heading_sd_rad)
         else:
             c.bearing_fixes += 1
-            v, cov = relative_vector_from_fix(fix, self.cube_north_m, self.cube_east_m,
-                                              attitude_heading_rad, self.compass_sd_rad)
-            outcome = self.ekf.update_cube_relative(capture_s, float(v[0]), float(v[1]),
-                                                    self.cube_north_m, self.cube_east_m, cov)
+            outcome = self.ekf.update_cube_relative(capture_s, body.fwd_m, body.stbd_m, body.target_north_m,
+                                                    body.target_east_m, body.cov_m2)
         c.cube_outcomes[outcome] = c.cube_outcomes.get(outcome, 0) + 1
         return outcome
 

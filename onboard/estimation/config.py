@@ -149,7 +149,7 @@ class CubeNoiseConfig:
     # rotation of a far tag is worse than the compass.
     pose_heading_max_range_m: float = 15.0
     use_pose_heading: bool = True
-    # cube_relative (body-frame vector to the cube centre): along the line of sight
+    # cube_relative (level body frame vector to a known point of the cube): along the line of sight
     # the range model above; across it range * bearing sigma.
     relative_range_sigma_base_m: float = 0.02
     relative_range_sigma_quadratic_per_m: float = 5e-4

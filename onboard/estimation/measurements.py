@@ -323,11 +323,13 @@ class CubeFixMeasurement:
 
 @dataclass(frozen=True)
 class CubeRelativeMeasurement:
-    """Where the cube centre is seen from the boat: a body-frame vector (x forward,
-    y starboard, horizontal, from the body origin; the caller removes the camera
-    mount offset), against the cube's known world position. The model is
-    h(x) = R(psi)^T (p_cube - p_boat): range and bearing together with the filter's
-    own heading, which keeps a far fix's compass-free accuracy."""
+    """Where a known world point of the cube (its centre, or the centre of the tags
+    a bearing fix saw) is seen from the boat: a vector in the level body frame (x
+    forward, y starboard, horizontal, from the body origin; the caller removes the
+    camera mount offset and the tilt), against that point's world position
+    (cube_north_m, cube_east_m). The model is h(x) = R(psi)^T (p_cube - p_boat),
+    the one place the vector meets a heading: range and bearing together with the
+    filter's own heading, which keeps a far fix's compass-free accuracy."""
     time_s: float
     fwd_m: float
     stbd_m: float

@@ -7,8 +7,12 @@ Two ways to turn a frame into a fix:
   Gives position and heading; but a rotation error e of the cube's pose turns
   into a position error of e x range, and a far tag's rotation is poor.
 - `bearing`: only the tags' positions in the camera (range and bearing, which stay
-  good far out) are used, turned into the world with the compass heading and the
-  IMU tilt: p_world_cam = p_world_tag - R_world_cam(IMU) t_cam_tag. Its position
+  good far out) are used. What it measures is a vector in the level body frame
+  (x forward, y starboard, horizontal: the IMU's roll and pitch taken out, no
+  heading) from the body origin to the seen tags' centre, whose world position is
+  known; the fix carries that vector as measured (`LevelBodyVector`, for the EKF,
+  which turns it with its own heading) and, for everything else, the position it
+  gives with the compass heading: p = p_tags - R(heading) v. That position's
   error is about range x compass error. No heading comes out.
 Which one is better depends on range AND view: measured (bench_tags,
 docs/perception.md), a lone tag seen face-on has a weak yaw and `bearing` wins
@@ -82,6 +86,21 @@ class FixNoiseModel:
 
 
 @dataclass(frozen=True)
+class LevelBodyVector:
+    """What a bearing fix measured: the vector from the body origin to a known world
+    point (the centre of the cube tags seen, weighted as in the fix) in the level
+    body frame (x forward, y starboard, horizontal; the IMU's roll and pitch taken
+    out, no heading), and its covariance in that frame: corner noise, floor and the
+    systematic part, no compass."""
+
+    fwd_m: float
+    stbd_m: float
+    cov_m2: np.ndarray                # 2x2, level body frame
+    target_north_m: float             # the world point it points at (NED)
+    target_east_m: float
+
+
+@dataclass(frozen=True)
 class CubeFix:
     """One frame's estimate of the boat's pose (its body origin) from the cube."""
 
@@ -100,6 +119,7 @@ class CubeFix:
     cube_x_m: float
     cube_y_m: float
     cube_heading_rad: float | None
+    body_vector: LevelBodyVector | None = None    # bearing fixes: what the camera measured
 
     @property
     def position_sd_m(self) -> float:
@@ -133,6 +153,7 @@ class _Candidate:
     heading_rad: float | None
     cov_ne: np.ndarray
     heading_sd_rad: float | None
+    body_vector: LevelBodyVector | None = None
 
 
 @dataclass
@@ -222,41 +243,49 @@ class CubeLocaliser:
     def bearing_candidate(self, obs: BoxObservation, camera: CameraInfo, attitude: Attitude,
                           cov_rt: np.ndarray) -> _Candidate:
         tag_centres_obj = np.array([self.layout.tag_by_id[tp.tag_id].T_obj_tag.t for tp in obs.tag_poses])
-        tag_centres_world = self.T_world_cube.apply(tag_centres_obj)
         weights = np.array([d.side_px ** 2 for d in obs.detections])
         weights = weights / weights.sum()
+        target_world = weights @ self.T_world_cube.apply(tag_centres_obj)
         t_body_cam = camera.mount.t_body_cam
         R_body_cam = camera.mount.R_body_cam
+        R_level_body = euler_zyx(0.0, attitude.pitch_rad, attitude.roll_rad)
 
         def f(x: np.ndarray) -> np.ndarray:
+            """PnP result -> the level body frame's vector to the tags' centre."""
             R_cam_obj, _ = cv2.Rodrigues(x[:3].reshape(3, 1))
-            p_cam_tags = tag_centres_obj @ R_cam_obj.T + x[3:6]
-            R_world_body = euler_zyx(x[6], attitude.pitch_rad, attitude.roll_rad)
-            p_world_cam = weights @ (tag_centres_world - p_cam_tags @ (R_world_body @ R_body_cam).T)
-            p = p_world_cam - R_world_body @ t_body_cam
-            return p[:2]
+            p_cam_target = weights @ (tag_centres_obj @ R_cam_obj.T + x[3:6])
+            return (R_level_body @ (R_body_cam @ p_cam_target + t_body_cam))[:2]
         rvec, _ = cv2.Rodrigues(obs.T_cam_obj.R)
-        x0 = np.concatenate([rvec.ravel(), obs.T_cam_obj.t, [attitude.heading_rad]])
-        y = f(x0)
+        x0 = np.concatenate([rvec.ravel(), obs.T_cam_obj.t])
+        v_level = f(x0)
         J = _numerical_jacobian(f, x0)
-        cov_in = np.zeros((7, 7))
-        cov_in[:6, :6] = cov_rt
-        cov_in[6, 6] = self.noise.compass_sd_rad ** 2
-        cov_ne = J @ cov_in @ J.T + np.eye(2) * self.noise.min_position_sd_m ** 2
-        return _Candidate("bearing", float(y[0]), float(y[1]), None, cov_ne, None)
+        cov_level = J @ cov_rt @ J.T + np.eye(2) * self.noise.min_position_sd_m ** 2
+        # level body -> world NE with the compass: p = target - R(heading) v; the
+        # compass error moves p by -R(heading) S v per radian, S a quarter turn
+        c, s = math.cos(attitude.heading_rad), math.sin(attitude.heading_rad)
+        R_ne_level = np.array([[c, -s], [s, c]])
+        p_ne = target_world[:2] - R_ne_level @ v_level
+        dp_dheading = -R_ne_level @ np.array([-v_level[1], v_level[0]])
+        cov_ne = (R_ne_level @ cov_level @ R_ne_level.T
+                  + self.noise.compass_sd_rad ** 2 * np.outer(dp_dheading, dp_dheading))
+        body = LevelBodyVector(float(v_level[0]), float(v_level[1]), cov_level,
+                               float(target_world[0]), float(target_world[1]))
+        return _Candidate("bearing", float(p_ne[0]), float(p_ne[1]), None, cov_ne, None, body)
 
-    def systematic_cov_ne(self, method: str, range_m: float, side_px: float,
+    def systematic_cov_m2(self, method: str, range_m: float, side_px: float,
                           bearing_rad: float) -> np.ndarray:
-        """The fix's systematic error as a covariance (north, east), already inflated
-        by systematic_inflation: range reading short along the line of sight (the
+        """The fix's systematic error as a covariance, already inflated by
+        systematic_inflation: range reading short along the line of sight (the
         corner bias over the biggest tag's side in pixels), and for pose fixes the
-        heading bias across it."""
+        heading bias across it. bearing_rad is the line of sight's direction, from
+        north in (north, east), or from the bow in the level body frame (x forward,
+        y starboard) for a bearing fix's body vector: the covariance is in that frame."""
         n = self.noise
         if n.systematic_inflation <= 0.0 or side_px <= 0.0:
             return np.zeros((2, 2))
         along = range_m * 2.0 * n.corner_bias_px / side_px
         across = range_m * math.tan(n.pose_heading_bias_per_m_rad * range_m) if method == "pose" else 0.0
-        u = np.array([math.cos(bearing_rad), math.sin(bearing_rad)])    # towards the cube, NE
+        u = np.array([math.cos(bearing_rad), math.sin(bearing_rad)])    # towards the cube
         v = np.array([-u[1], u[0]])
         return n.systematic_inflation * (along ** 2 * np.outer(u, u) + across ** 2 * np.outer(v, v))
 
@@ -264,9 +293,15 @@ class CubeLocaliser:
         d = self.T_world_cube.t[:2] - np.array([c.north_m, c.east_m])
         bearing = math.atan2(d[1], d[0])
         side_px = max((det.side_px for det in obs.detections), default=0.0)
-        c = replace(c, cov_ne=c.cov_ne + self.systematic_cov_ne(c.method, range_m, side_px, bearing))
+        systematic_ne = self.systematic_cov_m2(c.method, range_m, side_px, bearing)
+        body = c.body_vector
+        if body is not None:     # the same error along the line of sight in the level body frame
+            los_level_rad = math.atan2(body.stbd_m, body.fwd_m)
+            body = replace(body, cov_m2=body.cov_m2 + self.systematic_cov_m2(c.method, range_m, side_px,
+                                                                            los_level_rad))
+        c = replace(c, cov_ne=c.cov_ne + systematic_ne, body_vector=body)
         p_cube = self.T_world_cube.inverse().apply(np.array([c.north_m, c.east_m, 0.0]))
         cube_heading = None if c.heading_rad is None else wrap_pi(c.heading_rad - self.placement.yaw_rad)
         return CubeFix(time_ms, camera.name, c.method, c.north_m, c.east_m, c.heading_rad, c.cov_ne,
                        c.heading_sd_rad, range_m, bearing, obs.tag_ids, float(p_cube[0]), float(p_cube[1]),
-                       cube_heading)
+                       cube_heading, c.body_vector)

@@ -1,6 +1,5 @@
-"""The pure pieces of onboard/localisation.py: a bearing fix turned back into a
-camera vector, the routing of fixes into the EKF, the GNSS
-reader, and the GPS-only baseline."""
+"""The pure pieces of onboard/localisation.py: the routing of cube fixes into the
+EKF, the GNSS reader, and the GPS-only baseline."""
 from __future__ import annotations
 
 import math
@@ -10,41 +9,29 @@ import pytest
 
 from hil_sim.autopilot.geo import ned_to_latlon
 from onboard.estimation import EkfConfig
-from onboard.localisation import GpsFixReader, Localiser, VisionFrontEnd, relative_vector_from_fix
-from onboard.perception.cube import CubeFix
+from onboard.localisation import GpsFixReader, Localiser, VisionFrontEnd
+from onboard.perception.cube import CubeFix, LevelBodyVector
 from onboard.perception.vision import vision_config_from_dict
 
 HOME = (32.7060, -97.1895)
 
 
-def _bearing_fix(north, east, heading, cube=(0.0, 0.0), sd_along=0.05, sd_across=0.02, compass_sd=0.0):
-    """A bearing fix of a boat at (north, east) whose heading is `heading`, with a
-    covariance of sd_along along the line of sight, sd_across across it, plus the
-    compass part (range x compass sd across)."""
-    d = np.array([cube[0] - north, cube[1] - east])
+def _bearing_fix(north, east, heading, target=(0.0, 0.0), sd_along=0.05, sd_across=0.02, compass_sd=0.0):
+    """A bearing fix of a boat at (north, east) whose heading is `heading`: the level
+    body vector to `target` with sd_along along the line of sight and sd_across
+    across it, and the world fix with the compass part (range x compass sd across)."""
+    d = np.array([target[0] - north, target[1] - east])
     rng = float(np.linalg.norm(d))
     u = d / rng
     perp = np.array([-u[1], u[0]])
-    cov = (sd_along ** 2 * np.outer(u, u) + (sd_across ** 2 + (rng * compass_sd) ** 2) * np.outer(perp, perp))
-    return CubeFix(1000, "front", "bearing", north, east, None, cov, None, rng, math.atan2(d[1], d[0]),
-                   (0,), 0.0, 0.0, None)
-
-
-def test_a_bearing_fix_becomes_the_camera_vector_without_the_compass():
-    heading = math.radians(30.0)
-    compass = math.radians(1.0)
-    fix = _bearing_fix(-10.0, 4.0, heading, compass_sd=compass)
-    v, cov = relative_vector_from_fix(fix, 0.0, 0.0, heading, compass)
-    # the body-frame vector to the cube: R(heading)^T (p_cube - p)
+    cov_ne = (sd_along ** 2 * np.outer(u, u) + (sd_across ** 2 + (rng * compass_sd) ** 2) * np.outer(perp, perp))
     c, s = math.cos(heading), math.sin(heading)
-    d = np.array([10.0, -4.0])
-    assert v == pytest.approx([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
-    # the compass part (range * 1 deg = 0.19 m across) is gone: 5 cm along, 2 cm across remain
-    w = np.sort(np.linalg.eigvalsh(cov))
-    assert np.sqrt(w) == pytest.approx([0.02, 0.05], abs=1e-6)
-    # taking out more than is there leaves the 1 cm floor, still positive definite
-    _, cov2 = relative_vector_from_fix(fix, 0.0, 0.0, heading, math.radians(5.0))
-    assert np.min(np.linalg.eigvalsh(cov2)) == pytest.approx(1e-4)
+    R_ne_level = np.array([[c, -s], [s, c]])
+    v = R_ne_level.T @ d
+    cov_level = R_ne_level.T @ (sd_along ** 2 * np.outer(u, u) + sd_across ** 2 * np.outer(perp, perp)) @ R_ne_level
+    body = LevelBodyVector(float(v[0]), float(v[1]), cov_level, target[0], target[1])
+    return CubeFix(1000, "front", "bearing", north, east, None, cov_ne, None, rng, math.atan2(d[1], d[0]),
+                   (0,), 0.0, 0.0, None, body)
 
 
 def _localiser(**vision):
@@ -57,11 +44,11 @@ def test_bearing_fixes_go_in_as_cube_relative_and_pose_fixes_as_cube_pose():
     heading = math.radians(-20.0)
     for k in range(21):
         loc.add_attitude(k * 50, 0.0, 0.0, heading, 0.0)
-    fix = _bearing_fix(-8.0, 3.0, heading)
-    assert loc.add_cube_fix(fix, 0.5, heading) == "initialized"
+    fix = _bearing_fix(-8.0, 3.0, heading, target=(0.3, 0.1))
+    assert loc.add_cube_fix(fix, 0.5) == "initialized"
     pose = CubeFix(600, "front", "pose", -8.01, 3.0, heading, np.eye(2) * 0.03 ** 2, 0.01, 8.5, 0.0,
                    (0, 3), 0.0, 0.0, 0.0)
-    assert loc.add_cube_fix(pose, 0.6, heading) == "accepted"
+    assert loc.add_cube_fix(pose, 0.6) == "accepted"
     stats = loc.ekf.stats
     assert stats["cube_relative"].accepted == 1 and stats["cube_pose"].accepted == 1
     assert loc.counters.bearing_fixes == 1 and loc.counters.pose_fixes == 1

@@ -56,6 +56,27 @@ def test_far_face_on_tag_uses_range_and_bearing():
     assert math.hypot(pose.north_m - T.t[0], pose.east_m - T.t[1]) > err   # what it avoided
     # the predicted covariance is of the right size
     assert 0.1 < fix.position_sd_m < 1.5
+    # what the camera measured, in the level body frame: the vector to the seen
+    # tags' centre, without the compass's error; the world position is that vector
+    # turned with the compass, 0.5 deg off
+    b = fix.body_vector
+    heading = heading_of(T)
+    c, s = math.cos(heading), math.sin(heading)
+    d_north, d_east = b.target_north_m - T.t[0], b.target_east_m - T.t[1]
+    true_fwd, true_stbd = c * d_north + s * d_east, -s * d_north + c * d_east
+    across_body = np.array([-true_stbd, true_fwd]) / math.hypot(true_fwd, true_stbd)
+    across_world = np.array([c * across_body[0] - s * across_body[1], s * across_body[0] + c * across_body[1]])
+    assert abs(across_body @ [b.fwd_m - true_fwd, b.stbd_m - true_stbd]) < 0.05
+    assert abs(across_world @ [fix.north_m - T.t[0], fix.east_m - T.t[1]]) > 0.2
+    compass = heading + math.radians(0.5)
+    c, s = math.cos(compass), math.sin(compass)
+    assert fix.north_m == pytest.approx(b.target_north_m - (c * b.fwd_m - s * b.stbd_m), abs=1e-9)
+    assert fix.east_m == pytest.approx(b.target_east_m - (s * b.fwd_m + c * b.stbd_m), abs=1e-9)
+    # its covariance has no compass part (range x 1 deg across), the world one has
+    compass_var = (30.0 * math.radians(1.0)) ** 2
+    assert across_body @ b.cov_m2 @ across_body < 0.1 * compass_var
+    assert across_world @ fix.cov_ne_m2 @ across_world > 0.9 * compass_var
+    assert pose.body_vector is None
 
 
 def test_without_a_compass_the_pose_method_is_used():
@@ -77,14 +98,14 @@ def test_systematic_error_grows_with_range_and_is_inflated():
     from onboard.perception.cube import FixNoiseModel
     loc = CubeLocaliser(CubePlacement())
     noise = loc.noise
-    north = loc.systematic_cov_ne("bearing", 40.0, 10.0, 0.0)      # cube due north of the boat
+    north = loc.systematic_cov_m2("bearing", 40.0, 10.0, 0.0)      # cube due north of the boat
     along = 40.0 * 2 * noise.corner_bias_px / 10.0
     assert north[0, 0] == pytest.approx(noise.systematic_inflation * along ** 2)
     assert north[1, 1] == pytest.approx(0.0, abs=1e-12) and north[0, 1] == pytest.approx(0.0, abs=1e-12)
-    pose = loc.systematic_cov_ne("pose", 20.0, 20.0, math.pi / 2)   # cube due east: across is north
+    pose = loc.systematic_cov_m2("pose", 20.0, 20.0, math.pi / 2)   # cube due east: across is north
     across = 20.0 * math.tan(noise.pose_heading_bias_per_m_rad * 20.0)
     assert pose[0, 0] == pytest.approx(noise.systematic_inflation * across ** 2)
-    near = loc.systematic_cov_ne("pose", 3.0, 120.0, 0.0)
+    near = loc.systematic_cov_m2("pose", 3.0, 120.0, 0.0)
     assert np.trace(near) < 1e-3 < np.trace(pose) < np.trace(north)
     off = CubeLocaliser(CubePlacement(), noise=FixNoiseModel(systematic_inflation=0.0))
-    assert not off.systematic_cov_ne("bearing", 40.0, 10.0, 0.0).any()
+    assert not off.systematic_cov_m2("bearing", 40.0, 10.0, 0.0).any()

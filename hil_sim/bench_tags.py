@@ -32,11 +32,12 @@ import numpy as np
 
 from hil_sim.camera.renderer import CameraEffects, CameraRenderer
 from hil_sim.camera.scene import body_pose, cube_object
-from hil_sim.progress import ProgressLine
+from onboard.progress import ProgressLine
 from onboard.perception.camera_model import CameraInfo, default_camera
 from onboard.perception.cube import CORNER_SD_PX_BY_DETECTOR, CubeLocaliser, FixNoiseModel
 from onboard.perception.detector import DetectorConfig, make_detector
-from onboard.perception.geometry import Pose, wrap_pi
+from onboard.angles import wrap_pi
+from onboard.perception.geometry import Pose
 from onboard.perception.pose import Attitude
 from onboard.perception.tag_layout import CubePlacement, cube_layout
 

@@ -7,7 +7,7 @@ import signal
 import sys
 from pathlib import Path
 
-from hil_sim.progress import ProgressLine
+from onboard.progress import ProgressLine
 from hil_sim.scenario import ScenarioError, autopilot_port, load_scenario, with_fidelity
 
 

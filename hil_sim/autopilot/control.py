@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import math
 
-from onboard.angles import wrap_pi  # noqa: F401  (the emulator's modules take it from here)
+
+from onboard.angles import wrap_pi
 
 from .params import ParamTable
 

@@ -13,9 +13,10 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from onboard.angles import wrap_pi
+
 from ..truth import VehicleTruth
 from . import streams as S
-from .control import wrap_pi
 from .geo import ned_to_latlon
 from .params import ParamTable, ParamType
 from .rc import manual_control_to_pwm

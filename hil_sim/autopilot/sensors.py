@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from onboard.angles import wrap_pi
+
 from ..truth import VehicleTruth
-from .control import wrap_pi
 from .params import ParamTable
 
 GRAVITY_MSS = 9.80665

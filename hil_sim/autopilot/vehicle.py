@@ -18,8 +18,10 @@ import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+from onboard.angles import wrap_pi
+
 from ..truth import VehicleTruth
-from .control import AttitudeControl, wrap_pi
+from .control import AttitudeControl
 from .mixer import Motors, motors_pre_arm_message
 from .params import ParamTable
 from .rc import RcInput

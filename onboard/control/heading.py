@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from onboard.control.config import HeadingControlConfig
 from onboard.control.pid import ClampedIntegrator, clamp
-from onboard.mission.geometry import wrap_pi
+from onboard.angles import wrap_pi
 
 
 class HeadingController:

@@ -1,6 +1,7 @@
-"""What the controllers know about their own boat. For issue 2 it comes
-straight from the autopilot's telemetry (onboard/link/telemetry.py); an EKF can
-later produce the same type without the controllers noticing."""
+"""What the controllers know about their own boat: on a boat with GPS it comes
+straight from the autopilot's telemetry (onboard/link/telemetry.py); the dock's
+EKF produces the same type (onboard/estimation/own_state_adapter.py), and the
+controllers cannot tell the two apart."""
 from __future__ import annotations
 
 import math

@@ -16,8 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from onboard.angles import wrap_pi
+
 from .config import CubeNoiseConfig, EkfConfig
-from .motion_model import E, N, PSI, R, U, V, StateLayout, wrap_pi
+from .motion_model import E, N, PSI, R, U, V, StateLayout
 
 
 def _finite(owner: str, **values) -> None:

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from onboard.angles import wrap_pi  # noqa: F401  (the measurement models use it)
+from onboard.angles import wrap_pi
 
 from .config import EkfConfig
 

@@ -6,8 +6,9 @@ import math
 
 from onboard.control.own_state import OwnState
 
+from onboard.angles import wrap_pi
+
 from .ekf import EkfEstimate
-from .motion_model import wrap_pi
 
 
 def own_state_from_ekf(estimate: EkfEstimate, fresh_position_sigma_m: float = 3.0) -> OwnState:

@@ -15,10 +15,11 @@ ArduPilot's rules it relies on (libraries/GCS_MAVLink/GCS_Param.cpp):
 from __future__ import annotations
 
 import re
-import sys
 import time
 from dataclasses import dataclass
-from typing import Callable, TextIO
+from typing import Callable
+
+from onboard.progress import ProgressLine
 
 CONNECT_FORMS = ("udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device "
                  "(/dev/ttyACM0[,BAUD], COM3[,BAUD])")
@@ -61,39 +62,9 @@ class RemoteParam:
     index: int
 
 
-class Progress:
-    """'reading parameters 120/260': redrawn in place on a terminal, a line per
-    quarter in a log."""
-
-    def __init__(self, stream: TextIO = sys.stderr) -> None:
-        self.stream = stream
-        self.tty = stream.isatty()
-        self._last_quarter = -1
-        self._open = False
-
-    def show(self, label: str, done: int, total: int) -> None:
-        if self.tty:
-            self.stream.write(f"\r\x1b[2K{label} {done}/{total}")
-            self._open = True
-        else:
-            quarter = 4 * done // max(total, 1)
-            if quarter == self._last_quarter:
-                return
-            self._last_quarter = quarter
-            self.stream.write(f"{label} {done}/{total}\n")
-        self.stream.flush()
-
-    def done(self) -> None:
-        if self._open:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._open = False
-        self._last_quarter = -1
-
-
 class ParamLink:
     def __init__(self, connect: str, source_system: int = 255, source_component: int = 190,
-                 target_system: int | None = None, progress: Progress | None = None,
+                 target_system: int | None = None, progress: ProgressLine | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
         from pymavlink import mavutil
         self._mavutil = mavutil
@@ -110,7 +81,7 @@ class ParamLink:
         self.connect = connect
         self.target_system = target_system
         self.target_component = 1
-        self.progress = progress or Progress()
+        self.progress = progress or ProgressLine()
         self.clock = clock
         self._last_heartbeat_s = -1e9
         self.values: dict[str, RemoteParam] = {}
@@ -177,9 +148,9 @@ class ParamLink:
                 count = int(msg.param_count)
                 if 0 <= p.index < count and p.index not in by_index:
                     by_index[p.index] = p
-                    self.progress.show("reading parameters", len(by_index), count)
+                    self.progress.update(f"reading parameters {len(by_index)}/{count}", force=len(by_index) == count)
                     if len(by_index) == count:
-                        self.progress.done()
+                        self.progress.finish()
                         return {q.name: q for q in by_index.values()}
                 deadline = max(deadline, self.clock() + idle_s)
             if count is None:
@@ -191,7 +162,7 @@ class ParamLink:
             if round_no < rounds:
                 for i in missing:
                     self.conn.mav.param_request_read_send(self.target_system, self.target_component, b"", i)
-        self.progress.done()
+        self.progress.finish()
         if count is None:
             raise LinkError(f"the autopilot on {self.connect} sent no parameters")
         raise LinkError(f"{len(missing)} of {count} parameters never arrived after {rounds} retries "

@@ -46,7 +46,7 @@ import math
 from dataclasses import dataclass
 
 from onboard.control.own_state import AttitudeState, OwnState
-from onboard.mission.geometry import wrap_pi
+from onboard.angles import wrap_pi
 
 PHASES = ("search", "approach", "hold", "reacquire")
 

@@ -38,7 +38,7 @@ from onboard.formation.controller import FormationController
 from onboard.formation.gain_design import GainDesign
 from onboard.formation.hull_command import FormationCommand
 from onboard.formation.params import ControlParams, agent_gains, params_for_shape
-from onboard.mission.geometry import wrap_pi
+from onboard.angles import wrap_pi
 
 # Controller modes in which the boat is not driven at all (neutral command).
 _IDLE_MODES = frozenset({"no_neighbours"})

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 
-from onboard.angles import wrap_pi  # noqa: F401  (the geometry of missions uses it)
-
 
 def bearing_rad(from_ne: tuple[float, float], to_ne: tuple[float, float]) -> float:
     """Direction from one NED point to another, from north, clockwise."""

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from onboard.config_reader import setting
 from onboard.control.pid import clamp
-from onboard.mission.geometry import wrap_pi
+from onboard.angles import wrap_pi
 
 
 @dataclass(frozen=True, slots=True)

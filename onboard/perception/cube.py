@@ -37,7 +37,8 @@ import numpy as np
 from onboard.perception.body_pose import BoxObservation, observe_box
 from onboard.perception.camera_model import CameraInfo
 from onboard.perception.detector import TagDetection
-from onboard.perception.geometry import Pose, euler_zyx, wrap_pi, yaw_pitch_roll
+from onboard.angles import wrap_pi
+from onboard.perception.geometry import Pose, euler_zyx, yaw_pitch_roll
 from onboard.perception.pose import Attitude, up_in_camera
 from onboard.perception.tag_layout import CubePlacement, TaggedBox, cube_layout
 

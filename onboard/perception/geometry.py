@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from onboard.angles import wrap_pi  # noqa: F401  (re-exported for the pose code)
 
 
 def rot_x(angle_rad: float) -> np.ndarray:

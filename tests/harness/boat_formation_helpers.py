@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import functools
-import shutil
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent

@@ -10,7 +10,7 @@ from onboard.control.heading import HeadingController
 from onboard.control.output import GuidedOutput, SteerThrottleOutput, rc_command, to_pwm_us
 from onboard.control.own_state import OwnState
 from onboard.control.speed import SpeedController, interpolate_feedforward
-from onboard.mission.geometry import wrap_pi
+from onboard.angles import wrap_pi
 
 CFG = config_from_mapping({"boat_id": 1, "mission": {"waypoints_ned_m": [[0, 0], [100, 0]]}}, "t")
 

@@ -9,7 +9,7 @@ import pytest
 from hil_sim.camera.renderer import CameraEffects
 from onboard.perception.cube import CubeLocaliser
 from onboard.perception.detector import AprilTag3Detector
-from onboard.perception.geometry import wrap_pi
+from onboard.angles import wrap_pi
 from onboard.perception.pose import Attitude
 from onboard.perception.tag_layout import CubePlacement
 from hil_sim.camera.scene import cube_object

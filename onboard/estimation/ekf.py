@@ -26,6 +26,10 @@ measurement no older than InitConfig.heading_max_age_s, or the cube fix's own).
 After more than EkfConfig.max_gap_s without any input the filter starts again
 the same way. Time stamps must be boat-clock times (onboard/clock.py: monotonic
 across autopilot reboots); call `reset()` when the autopilot's origin moved.
+
+One module of over 400 lines on purpose: the replay history, the gating and the
+initialisation all act on the same filter state and its snapshots, so apart each
+would reach into the others' internals.
 """
 from __future__ import annotations
 

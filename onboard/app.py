@@ -12,10 +12,11 @@ has the picture):
     -> output (heading and speed controllers, or GUIDED velocity)
     -> autopilot client (one command per tick, heartbeat, mode, arming)
 
-and writes a JSON-lines log: one line per control tick plus events (schema in
-docs/boat-process.md). The process knows no mission by name. Exit codes: 0
-clean stop (SIGINT/SIGTERM), 1 failure that is not the configuration's fault,
-2 bad configuration.
+and writes a JSON-lines log (one line per control tick plus events, schema in
+docs/boat-process.md) and the raw MAVLink log of the link beside it; under
+systemd it reports READY, the watchdog and its status (onboard/service_notify.py).
+The process knows no mission by name. Exit codes: 0 clean stop (SIGINT/SIGTERM),
+1 failure that is not the configuration's fault, 2 bad configuration.
 """
 from __future__ import annotations
 
@@ -27,6 +28,10 @@ import time
 import traceback
 
 from onboard.boat_log import LOG_SCHEMA, JsonLinesLog, log_value as _r, resolve_log_path
+from onboard.boat_status import control_policy, status_summary
+from onboard.log_records import RecordClock, start_record
+from onboard.run_logs import LogOpenError, RunLogs, open_run_logs
+from onboard.service_notify import Notifier, ServiceReporter
 from onboard.clock import AutopilotClock, BoundaryInputs, ControlTicker
 from onboard.config import BoatConfig, ConfigError, load_config
 from onboard.control.output import make_output, tick_command
@@ -41,10 +46,13 @@ _ERROR_PRINT_EVERY_S = 5.0
 
 
 class BoatProcess:
-    def __init__(self, cfg: BoatConfig, log: JsonLinesLog, loop: asyncio.AbstractEventLoop):
+    def __init__(self, cfg: BoatConfig, log: JsonLinesLog, loop: asyncio.AbstractEventLoop,
+                 tlog=None, notifier: Notifier | None = None):
         self.cfg = cfg
         self.log = log
+        self.tlog = tlog
         self.loop = loop
+        self.stamps = RecordClock()
         self.period_ms = cfg.control.period_ms
         self.clock = AutopilotClock(self.period_ms)
         self.ticker = ControlTicker(self.period_ms)
@@ -62,9 +70,13 @@ class BoatProcess:
         self.output = make_output(cfg.output_mode, cfg.control)
         self.conn = MavlinkConnection(cfg.autopilot.url, cfg.boat_id, COMPANION_COMPONENT_ID,
                                       on_message=self._on_message, on_batch=self._on_batch)
+        self.conn.tap = tlog
         self.client = AutopilotClient(cfg.autopilot, cfg.output_mode, self.conn, self.emit,
                                       steering_telemetry=self.mission.steering_telemetry,
-                                      extra_streams_hz=dict(self.mission.extra_streams_hz))
+                                      extra_streams_hz=dict(self.mission.extra_streams_hz),
+                                      takes_control=self.mission.takes_control)
+        self.service = ServiceReporter(notifier or Notifier(None),
+                                       lambda: status_summary(self.client, self.mission, self.log))
         self.last_tick_ms: int | None = None
         self.ticks = 0
         self._last_error_print = float("-inf")
@@ -77,7 +89,8 @@ class BoatProcess:
     # ------------------------------------------------------------------ events and status
     def emit(self, event: str, message: str | None = None, **fields) -> None:
         record = {"type": "event", "event": event, "wall_s": round(time.time(), 3),
-                  "t_s": None if self.clock.latest_ms is None else self.clock.latest_ms / 1000.0}
+                  "t_s": None if self.clock.latest_ms is None else self.clock.latest_ms / 1000.0,
+                  "ap_time_ms": self.latest_ap_ms, **self.stamps.fields(self.latest_ap_ms)}
         if message:
             record["message"] = message
         record.update({k: _r(v) for k, v in fields.items()})
@@ -91,6 +104,7 @@ class BoatProcess:
 
     def error(self, where: str, exc: BaseException) -> None:
         self.log.write({"type": "event", "event": "error", "wall_s": round(time.time(), 3),
+                        "ap_time_ms": self.latest_ap_ms, **self.stamps.fields(self.latest_ap_ms),
                         "where": where, "error": f"{type(exc).__name__}: {exc}",
                         "traceback": traceback.format_exc()})
         self.log.flush()
@@ -98,6 +112,13 @@ class BoatProcess:
         if now - self._last_error_print >= _ERROR_PRINT_EVERY_S:
             self._last_error_print = now
             self.status(f"error in {where}: {type(exc).__name__}: {exc} (details in {self.log.path})")
+
+    def log_failed(self, path, reason: str) -> None:
+        """A log file stopped mid-run (disk full): one loud line; control goes on."""
+        self.status(f"WARNING: writing {path} failed ({reason}): that log is stopped for the rest of "
+                    "this run; control continues")
+        if path != self.log.path:
+            self.emit("log_stopped", None, path=str(path), reason=reason)
 
     # ------------------------------------------------------------------ receiving
     def _on_message(self, msg) -> None:
@@ -115,6 +136,8 @@ class BoatProcess:
                     self._on_reboot()
             self.telemetry.update(msg, boat_ms)
             kind = msg.get_type()
+            if kind == "SYSTEM_TIME":
+                self.stamps.observe_system_time(msg.time_unix_usec, msg.time_boot_ms)
             if boat_ms is not None:
                 self.inputs.observe(kind, boat_ms)
             self.mission.on_message(msg, kind, boat_ms)
@@ -125,6 +148,7 @@ class BoatProcess:
     def _on_reboot(self) -> None:
         """The autopilot's time went back: everything stamped on its old clock goes."""
         self.telemetry.reset()
+        self.stamps.reset()
         self.inputs.reset()
         self.mission.reset()
         if self.perception is not None:
@@ -207,7 +231,8 @@ class BoatProcess:
         self._send(cmd, now_s)
         record = {
             "type": "tick", "t_s": now_s, "ap_time_ms": self.latest_ap_ms, "tick": self.ticks,
-            "wall_s": round(time.time(), 3), "link": self.client.link, "mode": self.client.mode_name,
+            "wall_s": round(time.time(), 3), **self.stamps.fields(self.latest_ap_ms),
+            "link": self.client.link, "mode": self.client.mode_name,
             "armed": self.client.armed, "in_control": self.client.in_control, "ready": ready,
             "output_mode": self.cfg.output_mode,
         }
@@ -221,6 +246,8 @@ class BoatProcess:
             mission.after_tick(now_s)
         except Exception as exc:
             self.error("after the tick", exc)
+        if mission.completed:
+            self.client.end_of_mission(self.cfg.mission_end)
 
     def _send(self, cmd, now_s: float) -> None:
         try:
@@ -237,15 +264,12 @@ class BoatProcess:
     async def run(self) -> int:
         cfg = self.cfg
         self.conn.open(self.loop)
-        start = {"type": "start", "wall_s": round(time.time(), 3), "boat_id": cfg.boat_id,
-                 "name": cfg.name, "config": cfg.source_file, "output_mode": cfg.output_mode,
-                 "autopilot_url": cfg.autopilot.url, "period_s": cfg.control.period_s,
-                 "mission_type": cfg.mission_type, "log_schema": LOG_SCHEMA}
-        start.update(self.mission.start_fields())
-        self.log.write(start)
+        self.log.write(start_record(cfg, self.mission, self.stamps, LOG_SCHEMA,
+                                    None if self.tlog is None else self.tlog.path))
         self.log.flush()
         self.status(f"boat {cfg.boat_id} starting: output {cfg.output_mode}, autopilot {cfg.autopilot.url}, "
                     f"{self.mission.describe()}, log {self.log.path}")
+        self.status(control_policy(cfg, self.mission, self.client.wanted_mode_name))
         try:
             if self.perception is not None:
                 self.perception.start(self.loop)
@@ -299,11 +323,15 @@ class BoatProcess:
                     self.client.supervise()
             except Exception as exc:
                 self.error("link supervision", exc)
+            # From this task, not the control tick: the watchdog watches the event loop.
+            self.service.tick(self.client.link == "up")
 
     async def _flush_periodically(self) -> None:
         while True:
             await asyncio.sleep(self.cfg.log.flush_interval_s)
             self.log.flush()
+            if self.tlog is not None:
+                self.tlog.flush()
 
     def _shutdown(self) -> None:
         try:
@@ -327,11 +355,15 @@ class BoatProcess:
         except Exception as exc:
             self.error("closing the mission", exc)
         self.conn.close()
+        self.service.stopping(f"stopped after {self.ticks} control ticks")
 
 
-async def _amain(cfg: BoatConfig, log: JsonLinesLog) -> int:
+async def _amain(cfg: BoatConfig, logs: RunLogs) -> int:
     loop = asyncio.get_running_loop()
-    boat = BoatProcess(cfg, log, loop)
+    boat = BoatProcess(cfg, logs.log, loop, tlog=logs.tlog, notifier=Notifier.from_environment())
+    logs.watch(boat.log_failed)
+    for note in logs.notes:
+        boat.status(note)
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, boat.stopping.set)
     return await boat.run()
@@ -344,18 +376,19 @@ def main(config_path: str, log_path: str | None = None) -> int:
     except ConfigError as exc:
         print(f"scarab boat: config error: {exc}", file=sys.stderr)
         return 2
+    pattern = log_path if log_path is not None else cfg.log.path
     try:
-        path = resolve_log_path(log_path if log_path is not None else cfg.log.path, cfg.boat_id)
+        path = resolve_log_path(pattern, cfg.boat_id)
     except ValueError as exc:
         print(f"scarab boat: config error: {cfg.source_file}: log.path: {exc}", file=sys.stderr)
         return 2
     try:
-        log = JsonLinesLog(path)
-    except OSError as exc:
-        print(f"scarab boat: cannot open log {path}: {exc.strerror or exc}", file=sys.stderr)
+        logs = open_run_logs(cfg.log, path, cfg.boat_id, pattern)
+    except LogOpenError as exc:
+        print(f"scarab boat: {exc}", file=sys.stderr)
         return 1
     try:
-        return asyncio.run(_amain(cfg, log))
+        return asyncio.run(_amain(cfg, logs))
     except LinkOpenError as exc:
         print(f"scarab boat: {exc}", file=sys.stderr)
         return 1
@@ -364,17 +397,11 @@ def main(config_path: str, log_path: str | None = None) -> int:
     except Exception as exc:
         # Unexpected: one line for the operator, the traceback into the log.
         print(f"scarab boat: failed: {type(exc).__name__}: {exc} (traceback in {path})", file=sys.stderr)
-        try:
-            log.write({"type": "event", "event": "crash", "wall_s": round(time.time(), 3),
-                       "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()})
-        except Exception:
-            pass
+        logs.log.write({"type": "event", "event": "crash", "wall_s": round(time.time(), 3),
+                        "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()})
         return 1
     finally:
-        try:
-            log.close()
-        except Exception:
-            pass
+        logs.close()
 
 
 def _cli(argv: list[str] | None = None) -> int:

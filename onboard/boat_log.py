@@ -1,16 +1,31 @@
 """The boat process's structured log: JSON lines, one record per control tick
-plus events (schema in docs/boat-process.md), and its `log:` config section."""
+plus events (schema in docs/boat-process.md), its `log:` config section, and
+the one reader every tool of the log uses.
+
+A log is something the boat writes, never something control waits for: the
+first write that fails (disk full, file too large, the card gone) stops that
+file for the rest of the run with one call of `on_failure`, and every later
+record is dropped and counted (`GuardedFile`). The raw MAVLink log beside it
+(onboard/tlog.py) follows the same rule.
+"""
 from __future__ import annotations
 
+import errno
 import json
 import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable, Iterator
 
 from onboard.config_reader import FieldError, setting
 
-LOG_SCHEMA = 3
+LOG_SCHEMA = 4
+
+# A disk that is full (or a file past its size limit) at start is not a reason to
+# stop: the boat runs without that log. Other errors (no such folder, permission)
+# are a broken installation and stop the process at start.
+DISK_FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
 
 
 def log_value(value, digits: int = 4):
@@ -30,6 +45,9 @@ def _check_placeholders(pattern: str) -> None:
 class LogConfig:
     path: str = setting()                          # default scarab-boat<id>.jsonl; {boat_id}, {start}
     flush_interval_s: float = setting(1.0, gt=0, le=1.0)
+    tlog: bool = setting(True)                     # raw MAVLink beside the log (same name, .tlog)
+    keep_days: float = setting(30.0, ge=0)         # older runs' logs are deleted at start (0: kept)
+    keep_total_mb: float = setting(2000.0, ge=0)   # and the oldest, past this total (0: no limit)
 
     def __post_init__(self):
         try:
@@ -49,22 +67,106 @@ def resolve_log_path(pattern: str, boat_id: int, now: float | None = None) -> Pa
         raise ValueError(f"expected only the placeholders {{boat_id}} and {{start}}, got {pattern!r}") from exc
 
 
-class JsonLinesLog:
+def tlog_path_for(log_path: Path) -> Path:
+    """The raw MAVLink log of a run: the structured log's name with .tlog."""
+    return log_path.with_suffix(".tlog")
+
+
+class GuardedFile:
+    """A file the boat writes while it drives. The first OSError closes it and calls
+    `on_failure(path, error)` once; from then on writes are dropped and counted in
+    `dropped`. `failed` holds the reason (None while the file works)."""
+
+    def __init__(self, path: Path, binary: bool, on_failure: Callable[[Path, str], None] | None = None):
+        self.path = path
+        self.on_failure = on_failure
+        self.failed: str | None = None
+        self.dropped = 0
+        self.file = None
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if binary:
+            self.file = open(path, "ab", buffering=1 << 16)
+        else:
+            self.file = open(path, "a", encoding="utf-8", buffering=1 << 16)
+
+    @classmethod
+    def unopened(cls, path: Path, reason: str):
+        """A log that could not even be opened (disk full at start): drops everything."""
+        log = cls.__new__(cls)
+        log.path, log.on_failure, log.failed, log.dropped, log.file = path, None, reason, 0, None
+        return log
+
+    def _fail(self, exc: OSError) -> None:
+        self.failed = exc.strerror or str(exc)
+        file, self.file = self.file, None
+        try:
+            file.close()          # what is still buffered cannot be written either
+        except OSError:
+            pass
+        if self.on_failure is not None:
+            self.on_failure(self.path, self.failed)
+
+    def _write(self, data) -> None:
+        if self.file is None:
+            self.dropped += 1
+            return
+        try:
+            self.file.write(data)
+        except OSError as exc:
+            self.dropped += 1
+            self._fail(exc)
+
+    def flush(self) -> None:
+        if self.file is None:
+            return
+        try:
+            self.file.flush()
+        except OSError as exc:
+            self._fail(exc)
+
+    def close(self) -> None:
+        if self.file is None:
+            return
+        self.flush()
+        if self.file is not None:
+            try:
+                self.file.close()
+            except OSError:
+                pass
+            self.file = None
+
+
+class JsonLinesLog(GuardedFile):
     """Structured run log. Buffered writes, flushed by the app at least every
     log.flush_interval_s (<= 1 s) and after every event, so a crash loses at most
     the last second of ticks."""
 
-    def __init__(self, path: Path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self.path = path
-        self.file = open(path, "a", encoding="utf-8", buffering=1 << 16)
+    def __init__(self, path: Path, on_failure: Callable[[Path, str], None] | None = None):
+        super().__init__(path, binary=False, on_failure=on_failure)
 
     def write(self, record: dict) -> None:
-        self.file.write(json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n")
+        self._write(json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n")
 
-    def flush(self) -> None:
-        self.file.flush()
 
-    def close(self) -> None:
-        self.file.flush()
-        self.file.close()
+def read_records(path: str | Path) -> Iterator[dict[str, Any]]:
+    """Every record of a boat log, in order. A line that is not a JSON object (the
+    torn last line of a process that was killed or lost power) is skipped."""
+    with Path(path).open(encoding="utf-8", errors="replace") as handle:
+        for line in handle:
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(record, dict):
+                yield record
+
+
+def split_runs(records: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:
+    """The runs of a log (a restarted process appends a new `start`), each from its
+    `start` record on; records before the first start form a run of their own."""
+    runs: list[list[dict[str, Any]]] = []
+    for record in records:
+        if record.get("type") == "start" or not runs:
+            runs.append([])
+        runs[-1].append(record)
+    return runs

@@ -5,7 +5,7 @@ to the code that uses them; this module only assembles them, in this order:
 
     boat_id, name                      here
     autopilot:                         onboard/link/config.py  AutopilotConfig
-    output_mode, on_exit               here
+    output_mode, on_exit, mission_end  here
     control:                           onboard/control/config.py  ControlConfig
     mission:                           the mission's own module (onboard/mission/registry.py)
     perception:                        onboard/perception/config.py  PerceptionConfig
@@ -36,10 +36,16 @@ from onboard.mission.registry import mission_class, mission_types
 from onboard.perception.config import PerceptionConfig, default_perception_url
 
 __all__ = ["BoatConfig", "ConfigError", "config_from_mapping", "load_config", "OUTPUT_MODES", "EXIT_ACTIONS",
+           "MISSION_END_ACTIONS",
            "default_autopilot_url", "default_perception_url"]
 
 OUTPUT_MODES = ("steer_throttle", "guided")
 EXIT_ACTIONS = ("neutral", "hold_mode")
+# What the process does once its mission has announced its end: `continue` leaves it
+# to the mission (hold at the last waypoint, keep the stand-off, neutral...);
+# `hold` asks the autopilot for HOLD and hands the channels back; `hold_disarm`
+# then disarms it too. Either of the last two is for good: no claiming after it.
+MISSION_END_ACTIONS = ("continue", "hold", "hold_disarm")
 
 
 @dataclass(frozen=True)
@@ -55,6 +61,7 @@ class BoatConfig:
     perception: PerceptionConfig
     log: LogConfig
     on_exit: str                  # neutral | hold_mode
+    mission_end: str = "continue"  # continue | hold | hold_disarm
     # The camera pipeline (VisionConfig): for the missions that need it (dock), and for
     # a formation fed camera frames; None when neither.
     vision: Any = None
@@ -102,6 +109,7 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
                                 defaults={"url": default_perception_url(autopilot_port)})
     log = read_dataclass(root.section("log"), LogConfig, defaults={"path": f"scarab-boat{boat_id}.jsonl"})
     on_exit = root.choice("on_exit", EXIT_ACTIONS, "neutral")
+    mission_end = root.choice("mission_end", MISSION_END_ACTIONS, "continue")
     vision = _vision(root, mission_cls, mission)
     estimation = _estimation(root, mission_cls)
     if output_mode not in mission_cls.output_modes:
@@ -113,7 +121,8 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     root.finish()
     return BoatConfig(source_file=source, boat_id=boat_id, name=name, autopilot=autopilot,
                       output_mode=output_mode, control=control, mission_type=mission_type, mission=mission,
-                      perception=perception, log=log, on_exit=on_exit, vision=vision, estimation=estimation)
+                      perception=perception, log=log, on_exit=on_exit, mission_end=mission_end,
+                      vision=vision, estimation=estimation)
 
 
 def load_config(path: str | Path) -> BoatConfig:

@@ -2,7 +2,7 @@
 
     python tools/behaviour_check.py record DIR [--scenarios raft-2x3,x-5,dock,line]
                                            [--seed N] [--duration S]
-    python tools/behaviour_check.py compare BEFORE AFTER
+    python tools/behaviour_check.py compare BEFORE AFTER [--ignore KEY,KEY]
 
 `record` runs `scarab swarm NAME --speed max --no-plots` for each scenario (its
 own seed unless --seed; to its end unless --duration) into DIR/NAME, with the code of the checkout it is run from (the
@@ -13,7 +13,9 @@ record the code before a change while this one holds the code after it).
 `boat-<i>.jsonl`) line by line and reports the first difference of each file.
 Fields that measure the machine rather than the run are left out: wall-clock
 stamps, CPU figures, detector timings, latencies and the real-time factor.
-Paths are compared with the record's folder taken out. Exit 0: identical;
+Paths are compared with the record's folder taken out. `--ignore` leaves more
+keys out of both sides (fields a change added on purpose, e.g. a new log field,
+so that what remains can be compared). Exit 0: identical;
 1: something differs (each difference printed); 2: bad arguments or a run that
 failed.
 
@@ -41,16 +43,19 @@ VOLATILE_KEYS = frozenset({
     "traceback",
     "after_s",                      # wall seconds a connection took
     "rx_messages", "tx_messages",   # at shutdown: heartbeats are sent on the wall clock
+    "mono_s",                       # the boat computer's monotonic clock
+    "version", "config_sha256", "boot_id", "host",   # what ran where (a start record's identity)
 })
 
 
-def _normalise(value, roots: dict[str, str]):
-    """The record without its volatile keys, and with the run folder and the
-    checkout that ran it taken out of paths."""
+def _normalise(value, roots: dict[str, str], ignored: frozenset[str] = frozenset()):
+    """The record without its volatile (and ignored) keys, and with the run folder
+    and the checkout that ran it taken out of paths."""
     if isinstance(value, dict):
-        return {k: _normalise(v, roots) for k, v in value.items() if k not in VOLATILE_KEYS}
+        return {k: _normalise(v, roots, ignored) for k, v in value.items()
+                if k not in VOLATILE_KEYS and k not in ignored}
     if isinstance(value, list):
-        return [_normalise(v, roots) for v in value]
+        return [_normalise(v, roots, ignored) for v in value]
     if isinstance(value, str):
         for root, name in roots.items():
             value = value.replace(root, name)
@@ -66,12 +71,12 @@ def _roots(record_dir: Path, run_dir: Path) -> dict[str, str]:
     return roots
 
 
-def _records(path: Path, roots: dict[str, str]) -> list:
+def _records(path: Path, roots: dict[str, str], ignored: frozenset[str] = frozenset()) -> list:
     records = []
     with path.open(encoding="utf-8") as handle:
         for number, line in enumerate(handle, 1):
             try:
-                records.append(_normalise(json.loads(line), roots))
+                records.append(_normalise(json.loads(line), roots, ignored))
             except json.JSONDecodeError:
                 records.append({"<unreadable line>": number})
     return _without_teardown_races(records)
@@ -119,7 +124,7 @@ def _first_difference(a, b, where: str = "") -> str | None:
     return None
 
 
-def compare_logs(before: Path, after: Path) -> list[str]:
+def compare_logs(before: Path, after: Path, ignored: frozenset[str] = frozenset()) -> list[str]:
     """Every log file of one scenario's two runs: a list of differences (empty: identical)."""
     problems = []
     names_before = sorted(p.name for p in before.glob("*.jsonl"))
@@ -127,8 +132,8 @@ def compare_logs(before: Path, after: Path) -> list[str]:
     if names_before != names_after:
         problems.append(f"{after.name}: log files differ: {names_before} before, {names_after} after")
     for name in sorted(set(names_before) & set(names_after)):
-        a = _records(before / name, _roots(before.parent, before))
-        b = _records(after / name, _roots(after.parent, after))
+        a = _records(before / name, _roots(before.parent, before), ignored)
+        b = _records(after / name, _roots(after.parent, after), ignored)
         for line, (x, y) in enumerate(zip(a, b), 1):
             found = _first_difference(x, y)
             if found:
@@ -166,7 +171,7 @@ def record(out: Path, scenarios: list[str], seed: int | None = None, duration_s:
     return 0
 
 
-def compare(before: Path, after: Path) -> int:
+def compare(before: Path, after: Path, ignored: frozenset[str] = frozenset()) -> int:
     problems = []
     runs = sorted(p.name for p in before.iterdir() if p.is_dir())
     if not runs:
@@ -181,7 +186,7 @@ def compare(before: Path, after: Path) -> int:
             if timeouts:
                 print(f"behaviour_check: note: {run} had {timeouts} lockstep timeout(s); "
                       "it need not repeat exactly")
-        found = compare_logs(before / name, after / name)
+        found = compare_logs(before / name, after / name, ignored)
         print(f"behaviour_check: {name}: " + ("identical" if not found else f"{len(found)} file(s) differ"))
         problems += found
     for line in problems:
@@ -200,10 +205,11 @@ def main(argv: list[str] | None = None) -> int:
     cmp_ = sub.add_parser("compare", help="compare two records")
     cmp_.add_argument("before")
     cmp_.add_argument("after")
+    cmp_.add_argument("--ignore", default="", help="comma-separated keys to leave out of both sides")
     args = parser.parse_args(argv)
     if args.action == "record":
         return record(Path(args.dir), [s for s in args.scenarios.split(",") if s], args.seed, args.duration)
-    return compare(Path(args.before), Path(args.after))
+    return compare(Path(args.before), Path(args.after), frozenset(k for k in args.ignore.split(",") if k))
 
 
 if __name__ == "__main__":

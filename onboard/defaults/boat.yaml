@@ -1,7 +1,10 @@
-# SCARAB boat process configuration (`scarab boat --config boat.yaml`).
-# Every key is described in docs/boat-process.md. Only boat_id and
-# mission.waypoints_ned_m (or, for a formation, mission.formation.gains_file)
-# are required; everything else shows its default.
+# SCARAB boat process configuration (`scarab boat --config boat.yaml`), as
+# deploy/install.sh installs it in /etc/scarab/boat.yaml.
+#
+# SAFE AS INSTALLED: mission idle, so the service changes no mode, arms nothing
+# and drives nothing until the crew chooses a mission below. The lines marked
+# "installed:" differ from the code's default on purpose; every other line shows
+# the default. Every key is described in docs/boat-process.md.
 # Units: metres, seconds, m/s, radians. Unknown keys are errors (typos).
 
 boat_id: 1                     # this boat's number, 1..255: its MAVLink system id
@@ -15,8 +18,12 @@ autopilot:
   component_id: 1              # autopilot's component id (1 = MAV_COMP_ID_AUTOPILOT1)
   heartbeat_timeout_s: 3.0     # wall seconds without HEARTBEAT -> "autopilot link lost"
   stream_rate_hz: 20           # ATTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT, RAW_IMU, SERVO_OUTPUT_RAW
-  manage_mode: true            # put the autopilot in MANUAL (steer_throttle) / GUIDED (guided)
-  auto_arm: true               # arm once in that mode (false: a person arms it)
+  # installed: false (default true). true: the process selects MANUAL (steer_throttle)
+  # or GUIDED (guided) itself; false: a person selects it (RC mode switch, ground station)
+  manage_mode: false
+  # installed: false (default true). Arming is a choice the crew writes here: true makes
+  # the process ARM the autopilot itself once it is in that mode (logged at start)
+  auto_arm: false
   retry_initial_s: 1.0         # first retry of a refused/unanswered mode or arm request
   retry_max_s: 8.0             # retries back off (doubling) up to this
 
@@ -60,19 +67,29 @@ control:
     reverse_thrust_ratio: 0.76 # full reverse / full forward thrust (T200 ~1/1.3; the sim's bay 19/25 N)
 
 mission:
-  type: waypoints              # waypoints | formation | dock (then only their keys, below)
-  waypoints_ned_m:             # [north_m, east_m] in the autopilot's local NED frame (EKF origin)
-    - [0.0, 0.0]
-    - [200.0, 0.0]
-  speed_mps: 1.5               # speed over ground along the path
-  start_from_current_position: true   # first leg: from where the boat is to the first waypoint
-  guidance:                    # integral line-of-sight (ILOS)
-    lookahead_m: 6.0           # LOS lookahead; ~3-5 boat lengths; shorter = tighter but twitchier
-    acceptance_radius_m: 3.0   # waypoint reached inside this radius (or when passed abeam)
-    integral_gain: 0.4         # ILOS sigma; 0 = plain LOS (stands off the line in a cross current)
-    integral_limit_m: 4.0      # cap of sigma*y_int: crab up to atan(4/6) = 34 deg
-  at_end: hold                 # hold: come back if drifted out of the radius; stop: neutral, drift
-  hold_speed_mps: 0.5          # speed used to return to the last waypoint when holding
+  # installed: idle (default waypoints): the process runs, logs and reports, and leaves
+  # the boat alone (no mode change, no arming, RC channels left to the radio).
+  # Choose one of the missions below instead (idle | waypoints | formation | dock | heading).
+  type: idle
+  # Waypoints (the autopilot's position estimate: needs GPS or ExternalNav):
+  # type: waypoints
+  # waypoints_ned_m:           # [north_m, east_m] in the autopilot's local NED frame (EKF origin)
+  #   - [0.0, 0.0]
+  #   - [200.0, 0.0]
+  # speed_mps: 1.5             # speed over ground along the path
+  # start_from_current_position: true   # first leg: from where the boat is to the first waypoint
+  # guidance:                  # integral line-of-sight (ILOS)
+  #   lookahead_m: 6.0         # LOS lookahead; ~3-5 boat lengths; shorter = tighter but twitchier
+  #   acceptance_radius_m: 3.0 # waypoint reached inside this radius (or when passed abeam)
+  #   integral_gain: 0.4       # ILOS sigma; 0 = plain LOS (stands off the line in a cross current)
+  #   integral_limit_m: 4.0    # cap of sigma*y_int: crab up to atan(4/6) = 34 deg
+  # at_end: hold               # hold: come back if drifted out of the radius; stop: neutral, drift
+  # hold_speed_mps: 0.5        # speed used to return to the last waypoint when holding
+  # A heading run (a field check of the heading loop and the speed map, no GPS):
+  # type: heading
+  # heading_deg: 90.0          # required
+  # speed_mps: 0.5
+  # duration_s: 30.0
   # A formation instead (needs output_mode steer_throttle; no GPS used):
   # type: formation
   # formation:
@@ -123,5 +140,12 @@ log:
   # start time YYYYmmdd-HHMMSS, one file per run). Default scarab-boat<id>.jsonl.
   path: scarab-boat1.jsonl
   flush_interval_s: 1.0        # at most 1 s of log lost on a crash
+  tlog: true                   # raw MAVLink of the link beside it (same name, .tlog; MAVExplorer)
+  keep_days: 30.0              # at start, earlier runs' logs older than this are deleted (0: keep)
+  keep_total_mb: 2000.0        # ... and the oldest ones past this total (0: no limit)
 
 on_exit: neutral               # neutral: send sticks-centred / zero velocity; hold_mode: also ask for HOLD
+# installed: hold_disarm (default continue). When the mission announces its end:
+# continue = as the mission does (hold at the last waypoint, keep the stand-off, stop);
+# hold = ask the autopilot for HOLD and let go; hold_disarm = HOLD, then disarm.
+mission_end: hold_disarm

@@ -19,6 +19,11 @@ changes or the boat is disarmed while the link is healthy, that was a person
 (RC mode switch, ground station) or a failsafe the operator must see: the
 process logs it, hands the RC channels back and does not fight for control
 until the link is lost and regained or the process restarts.
+
+A client that does not take control (the idle mission) never claims: it never
+asks for a mode or arming and always hands the RC channels back. When the
+mission is over the client stands down (`stand_down`): it asks for HOLD, and
+disarms if told to, and never claims again, whatever the link does.
 """
 from __future__ import annotations
 
@@ -112,7 +117,7 @@ class AutopilotClient:
     def __init__(self, autopilot: AutopilotConfig, output_mode: str, conn: MavlinkConnection,
                  emit: Callable[..., None], wall_clock: Callable[[], float] = time.monotonic, *,
                  steering_telemetry: tuple[str, ...] = ("ATTITUDE", "LOCAL_POSITION_NED"),
-                 extra_streams_hz: dict[int, float] | None = None):
+                 extra_streams_hz: dict[int, float] | None = None, takes_control: bool = True):
         self.ap = autopilot
         self.output_mode = output_mode
         self.conn = conn
@@ -133,9 +138,13 @@ class AutopilotClient:
         self.armed: bool | None = None
         self.autopilot_type: tuple[int, int] | None = None   # (MAV_TYPE, MAV_AUTOPILOT)
 
-        self.claiming = True             # trying to get the wanted mode and arming
+        self.takes_control = takes_control
+        self.claiming = takes_control    # trying to get the wanted mode and arming
         self.in_control = False          # wanted mode + armed, and we got it
-        self.released = False            # operator took over: channels handed back
+        self.released = not takes_control   # channels handed back (operator took over, or idle)
+        self.standing_down = False       # mission over: HOLD (and disarm), never claim again
+        self._disarm_at_end = False
+        self._stood_down = False
         self._mode_backoff = _Backoff(self.ap.retry_initial_s, self.ap.retry_max_s)
         self._arm_backoff = _Backoff(self.ap.retry_initial_s, self.ap.retry_max_s)
         self._set_mode_legacy = False    # DO_SET_MODE unsupported -> SET_MODE message
@@ -265,6 +274,8 @@ class AutopilotClient:
 
     # ------------------------------------------------------------------ control claim
     def _claim_again(self) -> None:
+        if not self.takes_control or self.standing_down:
+            return
         self.claiming = True
         self.released = False
         self._mode_backoff.reset()
@@ -272,6 +283,8 @@ class AutopilotClient:
         self._check_control()
 
     def _check_control(self) -> None:
+        if not self.takes_control or self.standing_down:
+            return
         ok_mode = self.mode == self.wanted_mode
         ok = self.link == "up" and ok_mode and bool(self.armed)
         if ok:
@@ -294,8 +307,51 @@ class AutopilotClient:
                           "Restart the boat process (or a link loss and return) to resume.",
                           mode=self.mode_name, armed=self.armed)
 
+    def stand_down(self, disarm: bool) -> None:
+        """The mission is over: from now on ask for HOLD (then disarm, if `disarm`),
+        hand the channels back and never claim again."""
+        if self.standing_down:
+            return
+        self.standing_down = True
+        self._disarm_at_end = disarm
+        self.claiming = False
+        self.in_control = False
+        self.released = True
+        self._mode_backoff.reset()
+        self._arm_backoff.reset()
+
+    def end_of_mission(self, action: str) -> None:
+        """The mission has announced its end; `action` is the config's `mission_end`."""
+        if action == "continue" or self.standing_down:
+            return
+        disarm = action == "hold_disarm"
+        self.stand_down(disarm)
+        self.emit("standing_down", "mission over: asking the autopilot for HOLD"
+                  + (" and disarming" if disarm else "") + f" (mission_end: {action})", mission_end=action)
+
+    def _service_stand_down(self, now_s: float) -> None:
+        hold = mavlink2.ROVER_MODE_HOLD
+        if self.mode != hold:
+            if self._mode_backoff.due(now_s):
+                self._mode_backoff.fired(now_s)
+                self.send_set_mode(hold)
+            return
+        if self._disarm_at_end and self.armed:
+            if self._arm_backoff.due(now_s):
+                self._arm_backoff.fired(now_s)
+                self.send_arm(False)
+            return
+        if not self._stood_down:
+            self._stood_down = True
+            self.emit("stood_down", f"autopilot in HOLD, {'armed' if self.armed else 'disarmed'}: "
+                      "the mission is over; restart the boat process to run it again",
+                      mode=self.mode_name, armed=self.armed)
+
     def service(self, now_s: float) -> None:
-        """Per tick (boat time): retry mode / arming while claiming."""
+        """Per tick (boat time): retry mode / arming while claiming (or standing down)."""
+        if self.link == "up" and self.standing_down and self.mode is not None:
+            self._service_stand_down(now_s)
+            return
         if self.link != "up" or not self.claiming or self.mode is None:
             return
         if self.mode != self.wanted_mode:
@@ -339,8 +395,9 @@ class AutopilotClient:
                 self.lost_since_wall = self.last_message_wall
                 self._last_notice_wall = now
                 self.in_control = False
-                self.claiming = True
-                self.released = False
+                if self.takes_control and not self.standing_down:
+                    self.claiming = True
+                    self.released = False
                 self._streams_requested_wall = None
                 self.emit("link_lost", f"autopilot link lost, retrying (nothing heard for "
                           f"{silence:.1f} s)", timeout_s=timeout)

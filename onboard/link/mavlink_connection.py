@@ -59,6 +59,8 @@ class MavlinkConnection:
         self.refused = 0            # ICMP port unreachable: nothing listens at the autopilot address
         self._bundle: list[bytes] | None = None
         self._connected = False
+        # Sees every packet that crosses the link (onboard/tlog.py): .received(bytes), .sent(bytes)
+        self.tap = None
 
     # -- lifecycle
     def open(self, loop: asyncio.AbstractEventLoop) -> None:
@@ -138,7 +140,9 @@ class MavlinkConnection:
             self._sendto(chunk)
 
     def write(self, buf: bytes) -> None:
-        """Called by pymavlink's MAVLink.send(); never blocks (UDP, non-blocking)."""
+        """Called by pymavlink's MAVLink.send(), once per packet; never blocks (UDP, non-blocking)."""
+        if self.tap is not None:
+            self.tap.sent(buf)
         if self._bundle is not None:
             self._bundle.append(bytes(buf))
             return
@@ -208,6 +212,8 @@ class MavlinkConnection:
                     self.rx_bad += 1
                     continue
                 self.rx_messages += 1
+                if self.tap is not None:
+                    self.tap.received(msg.get_msgbuf())
                 got_any = True
                 self.on_message(msg)
         if got_any and self.on_batch is not None:

@@ -24,6 +24,8 @@ What a mission declares (class attributes):
   autopilot's position estimate).
 - `needs_vision` / `needs_estimation`: the `vision:` / `estimation:` sections
   are read (with their defaults) even when absent from the file.
+- `takes_control`: False for a mission that never drives (idle): the process
+  then never asks for a mode or arming and leaves the RC channels to the radio.
 
 What it is called with (each call on the event loop, never concurrently):
 
@@ -98,6 +100,7 @@ class Mission:
     output_modes: ClassVar[tuple[str, ...]] = ("steer_throttle", "guided")
     needs_vision: ClassVar[bool] = False
     needs_estimation: ClassVar[bool] = False
+    takes_control: ClassVar[bool] = True
 
     @classmethod
     def read_config(cls, section: Section, boat_id: int) -> Any:
@@ -113,6 +116,11 @@ class Mission:
         self.host = host
         self.cfg = host.cfg.mission
         self._announced_complete = False
+
+    @property
+    def completed(self) -> bool:
+        """Whether the mission has announced its end (the process may then stand down)."""
+        return self._announced_complete
 
     def announce_complete(self, message: str, **fields: Any) -> None:
         """The `mission_complete` event, once per run."""

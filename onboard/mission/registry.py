@@ -13,6 +13,7 @@ MISSIONS: dict[str, str] = {
     "formation": "onboard.mission.formation:FormationMission",
     "dock": "onboard.mission.dock:DockMission",
     "heading": "onboard.mission.heading:HeadingMission",
+    "idle": "onboard.mission.idle:IdleMission",
 }
 
 

@@ -34,13 +34,21 @@ def _error(data) -> str:
     return message
 
 
-def test_packaged_example_loads_and_matches_the_defaults():
+def test_installed_config_is_safe_and_otherwise_the_defaults():
     text = resources.files("onboard").joinpath("defaults/boat.yaml").read_text()
-    example = config_from_mapping(yaml.safe_load(text), "boat.yaml")
-    minimal = config_from_mapping({"boat_id": 1, "mission": {"waypoints_ned_m": [[0, 0], [200, 0]]}},
-                                  "boat.yaml")
-    # The example documents the defaults: apart from the name of the file they are the same.
-    assert dataclasses.replace(example, source_file="x") == dataclasses.replace(minimal, source_file="x")
+    installed = config_from_mapping(yaml.safe_load(text), "boat.yaml")
+    # Safe as installed: no mission, no mode change, no arming; HOLD and disarm at a mission's end.
+    assert installed.mission_type == "idle"
+    assert (installed.autopilot.manage_mode, installed.autopilot.auto_arm) == (False, False)
+    assert installed.mission_end == "hold_disarm"
+    # Every other line documents the code's default.
+    minimal = config_from_mapping({"boat_id": 1, "mission": {"type": "idle"}}, "boat.yaml")
+    assert (minimal.autopilot.manage_mode, minimal.autopilot.auto_arm, minimal.mission_end) == (True, True,
+                                                                                                "continue")
+    safe = dataclasses.replace(minimal, source_file="x", mission_end="hold_disarm",
+                               autopilot=dataclasses.replace(minimal.autopilot, manage_mode=False, auto_arm=False))
+    assert dataclasses.replace(installed, source_file="x") == safe
+    assert text.count("# installed:") == 4        # the four lines that differ say so
 
 
 def test_minimal_config_gets_defaults_derived_from_boat_id():

@@ -12,6 +12,7 @@ to the code that uses them; this module only assembles them, in this order:
     log:                               onboard/boat_log.py  LogConfig
     vision:                            onboard/perception/vision.py  VisionConfig
     estimation:                        onboard/estimation/config.py  EstimationConfig
+    preflight:                         onboard/preflight/config.py  PreflightConfig
 
 Everything the boat process needs is decided here, before anything starts: a
 wrong or misspelt key stops the process with one line that names the file, the
@@ -34,6 +35,7 @@ from onboard.control.config import ControlConfig
 from onboard.link.config import AutopilotConfig, default_autopilot_url, parse_udp_url
 from onboard.mission.registry import mission_class, mission_types
 from onboard.perception.config import PerceptionConfig, default_perception_url
+from onboard.preflight.config import PreflightConfig
 
 __all__ = ["BoatConfig", "ConfigError", "config_from_mapping", "load_config", "OUTPUT_MODES", "EXIT_ACTIONS",
            "MISSION_END_ACTIONS",
@@ -66,6 +68,7 @@ class BoatConfig:
     # a formation fed camera frames; None when neither.
     vision: Any = None
     estimation: Any = None        # EstimationConfig, for the missions that localise themselves
+    preflight: PreflightConfig = PreflightConfig()    # what `scarab preflight` expects
 
 
 def _vision(root: Section, mission_cls, mission_cfg) -> Any:
@@ -112,6 +115,7 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     mission_end = root.choice("mission_end", MISSION_END_ACTIONS, "continue")
     vision = _vision(root, mission_cls, mission)
     estimation = _estimation(root, mission_cls)
+    preflight = read_dataclass(root.section("preflight"), PreflightConfig)
     if output_mode not in mission_cls.output_modes:
         # GUIDED velocity targets need the autopilot's position estimate (GPS); these
         # missions run without one, on our own heading loop and open-loop speed.
@@ -122,7 +126,7 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     return BoatConfig(source_file=source, boat_id=boat_id, name=name, autopilot=autopilot,
                       output_mode=output_mode, control=control, mission_type=mission_type, mission=mission,
                       perception=perception, log=log, on_exit=on_exit, mission_end=mission_end,
-                      vision=vision, estimation=estimation)
+                      vision=vision, estimation=estimation, preflight=preflight)
 
 
 def load_config(path: str | Path) -> BoatConfig:

@@ -14,6 +14,7 @@ them from a `Section`. The field's type says how its value is read:
     tuple[tuple[float, float], ...]  a list of pairs (metadata what="...", min_items)
     a dataclass                   a sub-section, read the same way
     dict                          a mapping, its values as they are
+    X | None (default None)       left out: None; given: read as X
 
 A field without a default is required. Unknown keys are errors with a
 suggestion, so a typo never falls back to a default. Checks that involve
@@ -233,6 +234,9 @@ def _strip_optional(tp):
 def _read_field(s: Section, fl: dataclasses.Field, tp, default: Any) -> Any:
     m = fl.metadata
     key = fl.name
+    if default is None and key not in s.data:
+        s.used.add(key)           # an optional setting left out
+        return None
     tp = _strip_optional(tp)
     if dataclasses.is_dataclass(tp):
         if key in s.data:

@@ -96,6 +96,7 @@ class ServiceReporter:
         if link_up and not self.ready:
             self.ready = True
             lines.append("READY=1")
+            self._last_ping_s = float("-inf")     # the watchdog starts counting now: ping at once
         status = self.status_line()
         if status != self._last_status:
             self._last_status = status

@@ -144,6 +144,17 @@ log:
   keep_days: 30.0              # at start, earlier runs' logs older than this are deleted (0: keep)
   keep_total_mb: 2000.0        # ... and the oldest ones past this total (0: no limit)
 
+preflight:                     # what `scarab preflight --config` checks (docs/operator-guide.md)
+  # installed: the boat's field parameters (default: none, not checked), relative to this
+  # file's folder; install.sh writes it with `scarab params render --boat-id N`
+  params_file: autopilot.parm
+  sample_s: 3.0                # seconds to watch the link rate and the cameras
+  min_battery_v: 0.0           # 0: any voltage the autopilot reports
+  min_battery_pct: 30.0        # when the autopilot reports a remaining charge
+  min_free_mb: 500.0           # free space where the logs go
+  max_clock_offset_s: 5.0      # boat clock against the autopilot's UTC (GPS time)
+  cameras: {}                  # name: frames per second each must deliver; {}: whatever comes
+
 on_exit: neutral               # neutral: send sticks-centred / zero velocity; hold_mode: also ask for HOLD
 # installed: hold_disarm (default continue). When the mission announces its end:
 # continue = as the mission does (hold at the last waypoint, keep the stand-off, stop);

@@ -123,6 +123,19 @@ def peer_summary(peer: Proc) -> dict:
     raise AssertionError("peer printed no summary:\n" + "\n".join(peer.lines))
 
 
+def start_emulator(port: int, truth: Path, boat_id: int = 1, *args: str) -> Proc:
+    """One emulated autopilot in real time (hil_sim/autopilot/standalone.py), writing
+    its truth (position, speed, mode, armed) as JSON lines at 10 Hz."""
+    proc = Proc([PYTHON, "-m", "hil_sim.autopilot.standalone", "--port", str(port), "--truth-out", str(truth),
+                 "--boat-id", str(boat_id), *args])
+    proc.wait_for("listening", 15)
+    return proc
+
+
+def truth_rows(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
 def start_sim(port: int, *args: str, scenario: str = "line") -> Proc:
     """`scarab sim SCENARIO` waiting for its boats, on the port block at `port`."""
     return Proc([PYTHON, "-m", "onboard.cli", "sim", scenario, "--wait-for-boats", "--quiet",

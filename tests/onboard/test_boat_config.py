@@ -46,9 +46,10 @@ def test_installed_config_is_safe_and_otherwise_the_defaults():
     assert (minimal.autopilot.manage_mode, minimal.autopilot.auto_arm, minimal.mission_end) == (True, True,
                                                                                                 "continue")
     safe = dataclasses.replace(minimal, source_file="x", mission_end="hold_disarm",
-                               autopilot=dataclasses.replace(minimal.autopilot, manage_mode=False, auto_arm=False))
+                               autopilot=dataclasses.replace(minimal.autopilot, manage_mode=False, auto_arm=False),
+                               preflight=dataclasses.replace(minimal.preflight, params_file="autopilot.parm"))
     assert dataclasses.replace(installed, source_file="x") == safe
-    assert text.count("# installed:") == 4        # the four lines that differ say so
+    assert text.count("# installed:") == 5        # the five lines that differ say so
 
 
 def test_minimal_config_gets_defaults_derived_from_boat_id():

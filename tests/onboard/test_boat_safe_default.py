@@ -3,7 +3,6 @@ arms nothing and moves nothing, even when a person arms the boat; a mission's en
 leaves the boat in HOLD and disarmed when the config says so."""
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -11,7 +10,8 @@ import pytest
 import yaml
 from pymavlink import mavutil
 
-from boat_harness import PYTHON, REPO, Proc, free_udp_port, read_log, run_in_lockstep, start_boat, write_config
+from boat_harness import (REPO, free_udp_port, read_log, run_in_lockstep, start_boat, start_emulator, truth_rows,
+                          write_config)
 
 pytestmark = pytest.mark.timeout(120)
 INSTALLED = REPO / "onboard" / "defaults" / "boat.yaml"
@@ -25,16 +25,6 @@ def installed_config(tmp: Path, port: int) -> Path:
     path = tmp / "boat.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
-
-
-def start_emulator(port: int, truth: Path) -> Proc:
-    proc = Proc([PYTHON, "-m", "hil_sim.autopilot.standalone", "--port", str(port), "--truth-out", str(truth)])
-    proc.wait_for("listening", 15)
-    return proc
-
-
-def truth_rows(path: Path) -> list[dict]:
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
 def person_arms_in_manual(port: int) -> None:

@@ -141,6 +141,19 @@ class ParamLink:
             if msg.get_type() == "HEARTBEAT" or msg.get_srcComponent() == self.target_component:
                 return msg
 
+    def messages(self, until_s: float):
+        """Every message from the target system until `until_s` (this link's clock),
+        saying we are here once a second meanwhile."""
+        while True:
+            self._heartbeat_if_due()
+            left = until_s - self.clock()
+            if left <= 0:
+                return
+            msg = self.conn.recv_match(blocking=True, timeout=min(left, 0.2))
+            if msg is not None and msg.get_type() != "BAD_DATA" and (
+                    self.target_system is None or msg.get_srcSystem() == self.target_system):
+                yield msg
+
     def wait_autopilot(self, timeout_s: float = 10.0) -> int:
         """The system id of the autopilot (the first one heard, or --target-system)."""
         m = self._mavutil.mavlink

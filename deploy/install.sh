@@ -14,8 +14,8 @@
 # virtualenv in /opt/scarab/venv with this checkout installed, /etc/scarab/boat.yaml
 # from onboard/defaults/boat.yaml (idle: it arms nothing and moves nothing) and
 # /etc/scarab/autopilot.parm (the boat's field parameters, for `scarab preflight`),
-# both only if they do not exist yet, /var/lib/scarab/logs, the udev rule
-# /dev/autopilot and the systemd unit scarab-boat.service.
+# both only if they do not exist yet, /var/lib/scarab/logs, /usr/local/bin/scarab,
+# the udev rule /dev/autopilot and the systemd unit scarab-boat.service.
 #
 # --offline installs with what the virtualenv already holds (no package index): a
 # boat on the water re-running this to upgrade its code. The first install needs
@@ -156,6 +156,8 @@ else
     PIP_INSTALL=(-m pip install --quiet)
 fi
 run "$PREFIX/venv/bin/python" "${PIP_INSTALL[@]}" "$PREFIX/src"
+run install -d -m 0755 "$ROOT/usr/local/bin"
+run ln -sfn "$PREFIX/venv/bin/scarab" "$ROOT/usr/local/bin/scarab"     # `scarab preflight`, `scarab log` for the crew
 
 # 3. the configuration and the boat's field parameters (never overwrite the crew's files)
 PORT=$((14550 + 10 * (BOAT_ID - 1)))

@@ -102,6 +102,7 @@ def test_install_into_a_prefix_and_the_unit_verifies(installed):
     assert service["ExecStart"].split() == [str(root / "opt/scarab/venv/bin/scarab"), "boat", "--config",
                                             str(root / "etc/scarab/boat.yaml")]
     assert service["ReadWritePaths"] == str(root / "var/lib/scarab")
+    assert (root / "usr/local/bin/scarab").resolve() == root / "opt/scarab/venv/bin/scarab"
     rules = (root / "etc/udev/rules.d/99-scarab-autopilot.rules").read_text()
     assert 'SYMLINK+="autopilot"' in rules and 'TAG+="systemd"' in rules
     config = yaml.safe_load((root / "etc/scarab/boat.yaml").read_text())

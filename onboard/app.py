@@ -29,16 +29,16 @@ import traceback
 
 from onboard.boat_log import LOG_SCHEMA, JsonLinesLog, log_value as _r, resolve_log_path
 from onboard.boat_status import control_policy, status_summary
-from onboard.log_records import RecordClock, start_record
-from onboard.run_logs import LogOpenError, RunLogs, open_run_logs
-from onboard.service_notify import Notifier, ServiceReporter
 from onboard.clock import AutopilotClock, BoundaryInputs, ControlTicker
 from onboard.config import BoatConfig, ConfigError, load_config
 from onboard.control.output import make_output, tick_command
 from onboard.link.autopilot_client import AutopilotClient
 from onboard.link.mavlink_connection import LinkOpenError, MavlinkConnection
 from onboard.link.telemetry import TelemetryState, message_time_ms
+from onboard.log_records import RecordClock, start_record
 from onboard.mission.registry import mission_class
+from onboard.run_logs import LogOpenError, RunLogs, open_run_logs
+from onboard.service_notify import Notifier, ServiceReporter
 
 COMPANION_COMPONENT_ID = 191   # MAV_COMP_ID_ONBOARD_COMPUTER
 _SUPERVISE_PERIOD_S = 0.2

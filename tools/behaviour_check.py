@@ -79,7 +79,21 @@ def _records(path: Path, roots: dict[str, str], ignored: frozenset[str] = frozen
                 records.append(_normalise(json.loads(line), roots, ignored))
             except json.JSONDecodeError:
                 records.append({"<unreadable line>": number})
-    return _without_teardown_races(records)
+    return _without_teardown_races([_without_event_timing(r) for r in records])
+
+
+# In an event (written whenever something happens, between messages) these say when
+# the event was written relative to the telemetry, which is the scheduler's business;
+# in a tick record they are the tick's own and are compared.
+EVENT_TIMING_KEYS = frozenset({"ap_time_ms", "utc_s"})
+# Events a boat writes about its link while the simulator shuts down.
+TEARDOWN_EVENT_PREFIXES = ("perception_", "link_")
+
+
+def _without_event_timing(record):
+    if isinstance(record, dict) and record.get("type") == "event":
+        return {k: v for k, v in record.items() if k not in EVENT_TIMING_KEYS}
+    return record
 
 
 def _without_teardown_races(records: list) -> list:
@@ -94,7 +108,7 @@ def _without_teardown_races(records: list) -> list:
         return records
     tail = []
     for record in records[last_tick + 1:]:
-        if isinstance(record, dict) and str(record.get("event", "")).startswith("perception_"):
+        if isinstance(record, dict) and str(record.get("event", "")).startswith(TEARDOWN_EVENT_PREFIXES):
             continue
         if isinstance(record, dict) and record.get("event") == "shutdown":
             record = {k: v for k, v in record.items() if k != "perception_connects"}

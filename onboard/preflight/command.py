@@ -84,14 +84,15 @@ def _disk(cfg) -> Check:
 def _autopilot_checks(cfg, mission_cls, url: str, timeout_s: float) -> tuple[list[Check], dict]:
     """The checks made over the link; also what the camera checks need to know."""
     from onboard.field.param_diff import differences
-    from onboard.field.param_link import LinkError, ParamLink, Progress
+    from onboard.field.param_link import LinkError, ParamLink
+    from onboard.progress import ProgressLine
     from onboard.field.parm_file import ParmFileError, read_parm_file
     from onboard.link.autopilot_client import ROVER_MODES
     from onboard.preflight.probe import sample_link
 
     pf = cfg.preflight
     try:
-        link = ParamLink(url, source_system=GCS_SYSTEM_ID, progress=Progress(open(os.devnull, "w")))
+        link = ParamLink(url, source_system=GCS_SYSTEM_ID, progress=ProgressLine(enabled=False))
     except LinkError as exc:
         return [Check(FAIL, "autopilot", str(exc))], {}
     try:

@@ -91,7 +91,7 @@ TEARDOWN_EVENT_PREFIXES = ("perception_", "link_")
 
 
 def _without_event_timing(record):
-    if isinstance(record, dict) and record.get("type") == "event":
+    if isinstance(record, dict) and record.get("type") in ("event", "start"):
         return {k: v for k, v in record.items() if k not in EVENT_TIMING_KEYS}
     return record
 

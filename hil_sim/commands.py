@@ -93,6 +93,9 @@ def add_swarm_command(subparsers) -> None:
     swarm.add_argument("--fidelity", choices=["sensor", "camera"], default=None,
                        help="relative sensing: records made from truth (sensor, fast) or rendered "
                        "frames through the real detector (camera); default: the scenario's")
+    swarm.add_argument("--rf", action="store_true",
+                       help="the boats on the Zenoh bus (loopback only; needs the [rf] extra), so "
+                       "`scarab monitor --rf-config DIR/shore-rf.yaml` can watch and command them")
 
 
 def _run_swarm(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ Files in DIR:
   boat-<i>.jsonl     each boat's own structured log
   boat-<i>.out       each boat's stdout/stderr
   sim.jsonl          the simulator's log (truth per boat per control step, events)
+  shore-rf.yaml      with --rf: the bus settings for `scarab monitor --rf-config`
   sim-summary.json   the simulator's timing summary
   metrics.json       the run's figures
   *.png              plots
@@ -37,8 +38,38 @@ BOAT_STOP_GRACE_S = 5.0
 GAINS_FILE = "gains.json"
 
 
+def bus_port(port_base: int, boat_id: int) -> int:
+    """Boat i's Zenoh listener with --rf: TCP on its autopilot port + 2."""
+    return autopilot_port(port_base, boat_id) + 2
+
+
+def rf_fleet(port_base: int) -> str:
+    """The simulated crew's fleet name: one per port block, so two runs never mix."""
+    return f"sim{port_base}"
+
+
+def bus_endpoint(port_base: int, boat_id: int) -> str:
+    return f"tcp/127.0.0.1:{bus_port(port_base, boat_id)}"
+
+
+def boat_rf_section(scenario: Scenario, boat_id: int, port_base: int) -> dict[str, Any]:
+    """--rf: every boat a Zenoh peer on loopback, listening on its own port and
+    connecting to every other boat's (no scouting: nothing leaves the machine)."""
+    return {"allowed": True, "fleet": rf_fleet(port_base), "mode": "peer",
+            "listen": [bus_endpoint(port_base, boat_id)],
+            "connect": [bus_endpoint(port_base, b.boat_id) for b in scenario.boats if b.boat_id != boat_id],
+            "multicast_scouting": False}
+
+
+def shore_rf_section(scenario: Scenario, port_base: int) -> dict[str, Any]:
+    """The monitor's side of --rf: a peer connecting to every boat."""
+    return {"allowed": True, "fleet": rf_fleet(port_base), "mode": "peer", "listen": [],
+            "connect": [bus_endpoint(port_base, b.boat_id) for b in scenario.boats],
+            "multicast_scouting": False}
+
+
 def boat_config_for(scenario: Scenario, boat_index: int, out_dir: Path, port_base: int,
-                    output_mode: str | None) -> dict[str, Any]:
+                    output_mode: str | None, rf: bool = False) -> dict[str, Any]:
     spec = scenario.boats[boat_index]
     fixed: dict[str, Any] = {
         "boat_id": spec.boat_id,
@@ -53,6 +84,8 @@ def boat_config_for(scenario: Scenario, boat_index: int, out_dir: Path, port_bas
         fixed["mission"] = {"cube": dict(scenario.cube)}    # the cube's known world pose
     if scenario.sensing.get("fidelity", "none") != "none":
         fixed["perception"] = {"url": f"tcp:127.0.0.1:{perception_port(autopilot_port(port_base, spec.boat_id))}"}
+    if rf:
+        fixed["rf"] = boat_rf_section(scenario, spec.boat_id, port_base)
     return deep_merge(spec.boat_config, fixed)
 
 
@@ -134,7 +167,10 @@ def swarm_command(args: argparse.Namespace) -> int:
         return 2
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    for stale in ("metrics.json", "sim.jsonl", "sim-summary.json"):
+    rf = getattr(args, "rf", False)
+    if rf:
+        require_extra("rf")
+    for stale in ("metrics.json", "sim.jsonl", "sim-summary.json", "shore-rf.yaml"):
         (out_dir / stale).unlink(missing_ok=True)
     for stale in out_dir.glob("boat-*.jsonl"):
         stale.unlink()
@@ -150,7 +186,7 @@ def swarm_command(args: argparse.Namespace) -> int:
         print(f"scarab swarm: formation gains for {scenario.fleet.shape} in {gains_path}", flush=True)
     config_paths = []
     for index, spec in enumerate(scenario.boats):
-        config = boat_config_for(scenario, index, out_dir, args.port_base, args.output_mode)
+        config = boat_config_for(scenario, index, out_dir, args.port_base, args.output_mode, rf=rf)
         path = out_dir / f"boat-{spec.boat_id}.yaml"
         path.write_text(yaml.safe_dump(config, sort_keys=False))
         config_paths.append(path)
@@ -163,6 +199,11 @@ def swarm_command(args: argparse.Namespace) -> int:
             print(f"scarab swarm: scenario {scenario.name} makes a bad boat config: {exc}", file=sys.stderr)
             return 2
 
+    if rf:
+        shore = out_dir / "shore-rf.yaml"
+        shore.write_text(yaml.safe_dump({"rf": shore_rf_section(scenario, args.port_base)}, sort_keys=False))
+        print(f"scarab swarm: RF bus on (fleet {rf_fleet(args.port_base)}, loopback only); watch it with "
+              f"scarab monitor --rf-config {shore}", flush=True)
     speed = "max" if args.speed is None else f"{args.speed:g}"
     sim_args = ["sim", scenario.source_path, "--speed", speed, "--seed", str(scenario.seed),
                 "--out", str(out_dir), "--wait-for-boats", "--port-base", str(args.port_base)]

@@ -11,6 +11,8 @@ has the picture):
   each control tick: the mission (a plug-in, onboard/mission/) says where to go
     -> output (heading and speed controllers, or GUIDED velocity)
     -> autopilot client (one command per tick, heartbeat, mode, arming)
+  the RF bus (onboard/comms/), only when rf.allowed: swarm commands in (a hold
+    makes the tick neutral), the boat's state out; never needed by a mission
 
 and writes a JSON-lines log: one line per control tick plus events (schema in
 docs/boat-process.md). The process knows no mission by name. Exit codes: 0
@@ -33,6 +35,7 @@ from onboard.control.output import make_output, tick_command
 from onboard.link.autopilot_client import AutopilotClient
 from onboard.link.mavlink_connection import LinkOpenError, MavlinkConnection
 from onboard.link.telemetry import TelemetryState, message_time_ms
+from onboard.comms.policy import rf_start_fields
 from onboard.mission.registry import mission_class
 
 COMPANION_COMPONENT_ID = 191   # MAV_COMP_ID_ONBOARD_COMPUTER
@@ -65,8 +68,13 @@ class BoatProcess:
         self.client = AutopilotClient(cfg.autopilot, cfg.output_mode, self.conn, self.emit,
                                       steering_telemetry=self.mission.steering_telemetry,
                                       extra_streams_hz=dict(self.mission.extra_streams_hz))
+        self.comms = None
+        if cfg.rf.allowed:
+            from onboard.comms.boat_comms import BoatComms
+            self.comms = BoatComms(self)
         self.last_tick_ms: int | None = None
         self.ticks = 0
+        self.error_count = 0
         self._last_error_print = float("-inf")
         self.stopping = asyncio.Event()
 
@@ -90,6 +98,7 @@ class BoatProcess:
         print(f"[{self.cfg.name}] {message}", flush=True)
 
     def error(self, where: str, exc: BaseException) -> None:
+        self.error_count += 1
         self.log.write({"type": "event", "event": "error", "wall_s": round(time.time(), 3),
                         "where": where, "error": f"{type(exc).__name__}: {exc}",
                         "traceback": traceback.format_exc()})
@@ -119,6 +128,8 @@ class BoatProcess:
                 self.inputs.observe(kind, boat_ms)
             self.mission.on_message(msg, kind, boat_ms)
             self.client.handle_message(msg)
+            if self.comms is not None:
+                self.comms.observe(msg, kind)
         except Exception as exc:  # one bad message must not stop the reader
             self.error(f"handling {msg.get_type()}", exc)
 
@@ -180,6 +191,13 @@ class BoatProcess:
             except Exception as exc:
                 self.error("perception stream", exc)
             frames = self.perception.frames.take()
+        held = False
+        if self.comms is not None:
+            try:
+                self.comms.poll()       # a swarm command applies from this tick on
+            except Exception as exc:
+                self.error("rf bus", exc)
+            held = self.comms.holding
         now_s = tick_ms / 1000.0
         period_s = self.cfg.control.period_s
         if self.last_tick_ms is None:
@@ -195,7 +213,7 @@ class BoatProcess:
         try:
             mission.prepare(now_s, frames)
             state = mission.steering_state()
-            ready = (self.client.in_control and state is not None
+            ready = (self.client.in_control and state is not None and not held
                      and state.age_s(now_s) <= self.cfg.control.stale_after_s)
             guidance = mission.step(state, now_s, dt_s) if ready else None
             cmd = tick_command(self.output, ready, guidance, state, dt_s, self.client.released,
@@ -216,11 +234,18 @@ class BoatProcess:
         except Exception as exc:
             self.error("logging the tick", exc)
         record.update(cmd.log_fields())
+        if self.comms is not None:
+            record.update(self.comms.tick_fields())
         self.log.write(record)
         try:
             mission.after_tick(now_s)
         except Exception as exc:
             self.error("after the tick", exc)
+        if self.comms is not None:
+            try:
+                self.comms.after_tick(now_s, record)
+            except Exception as exc:
+                self.error("rf bus", exc)
 
     def _send(self, cmd, now_s: float) -> None:
         try:
@@ -237,10 +262,12 @@ class BoatProcess:
     async def run(self) -> int:
         cfg = self.cfg
         self.conn.open(self.loop)
+        bus_state = "off" if self.comms is None else self.comms.open()
         start = {"type": "start", "wall_s": round(time.time(), 3), "boat_id": cfg.boat_id,
                  "name": cfg.name, "config": cfg.source_file, "output_mode": cfg.output_mode,
                  "autopilot_url": cfg.autopilot.url, "period_s": cfg.control.period_s,
-                 "mission_type": cfg.mission_type, "log_schema": LOG_SCHEMA}
+                 "mission_type": cfg.mission_type, "log_schema": LOG_SCHEMA,
+                 "rf": rf_start_fields(cfg.rf, bus_state)}
         start.update(self.mission.start_fields())
         self.log.write(start)
         self.log.flush()
@@ -297,6 +324,8 @@ class BoatProcess:
             try:
                 with self.conn.bundle():
                     self.client.supervise()
+                    if self.comms is not None:
+                        self.comms.service()
             except Exception as exc:
                 self.error("link supervision", exc)
 
@@ -318,6 +347,8 @@ class BoatProcess:
             extra.update(self.mission.stats())
         except Exception as exc:
             self.error("mission statistics", exc)
+        if self.comms is not None:
+            extra.update(self.comms.stats())
         self.emit("shutdown", f"stopped after {self.ticks} control ticks"
                   + ("; asked the autopilot for HOLD" if self.cfg.on_exit == "hold_mode" else ""),
                   ticks=self.ticks, rx_messages=self.conn.rx_messages, tx_messages=self.conn.tx_messages,
@@ -326,6 +357,8 @@ class BoatProcess:
             self.mission.close()
         except Exception as exc:
             self.error("closing the mission", exc)
+        if self.comms is not None:
+            self.comms.close()
         self.conn.close()
 
 

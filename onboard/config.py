@@ -12,6 +12,7 @@ to the code that uses them; this module only assembles them, in this order:
     log:                               onboard/boat_log.py  LogConfig
     vision:                            onboard/perception/vision.py  VisionConfig
     estimation:                        onboard/estimation/config.py  EstimationConfig
+    rf:                                onboard/comms/config.py  RfConfig
 
 Everything the boat process needs is decided here, before anything starts: a
 wrong or misspelt key stops the process with one line that names the file, the
@@ -29,6 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from onboard.boat_log import LogConfig
+from onboard.comms.config import RfConfig
+from onboard.comms.policy import zenoh_installed
 from onboard.config_reader import ConfigError, Section, read_dataclass, read_yaml_file, show
 from onboard.control.config import ControlConfig
 from onboard.link.config import AutopilotConfig, default_autopilot_url, parse_udp_url
@@ -59,6 +62,7 @@ class BoatConfig:
     # a formation fed camera frames; None when neither.
     vision: Any = None
     estimation: Any = None        # EstimationConfig, for the missions that localise themselves
+    rf: RfConfig = RfConfig()     # the RF policy and the bus (off unless allowed)
 
 
 def _vision(root: Section, mission_cls, mission_cfg) -> Any:
@@ -104,6 +108,9 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     on_exit = root.choice("on_exit", EXIT_ACTIONS, "neutral")
     vision = _vision(root, mission_cls, mission)
     estimation = _estimation(root, mission_cls)
+    rf = read_dataclass(root.section("rf"), RfConfig)
+    if rf.allowed and not zenoh_installed():
+        raise root.error("rf.allowed", "true needs eclipse-zenoh (the [rf] extra): pip install 'scarab[rf]'")
     if output_mode not in mission_cls.output_modes:
         # GUIDED velocity targets need the autopilot's position estimate (GPS); these
         # missions run without one, on our own heading loop and open-loop speed.
@@ -113,7 +120,8 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     root.finish()
     return BoatConfig(source_file=source, boat_id=boat_id, name=name, autopilot=autopilot,
                       output_mode=output_mode, control=control, mission_type=mission_type, mission=mission,
-                      perception=perception, log=log, on_exit=on_exit, vision=vision, estimation=estimation)
+                      perception=perception, log=log, on_exit=on_exit, vision=vision, estimation=estimation,
+                      rf=rf)
 
 
 def load_config(path: str | Path) -> BoatConfig:

@@ -10,12 +10,14 @@ them from a `Section`. The field's type says how its value is read:
     int                           an integer (bounds: ge, le)
     float                         a finite number, stored as float (bounds: gt, ge, lt, le)
     str                           a non-empty string (choices: one of them)
+    tuple[str, ...]               a list of non-empty strings (may be empty)
     tuple[float, float]           a pair [a, b]            (metadata what="...")
     tuple[tuple[float, float], ...]  a list of pairs (metadata what="...", min_items)
     a dataclass                   a sub-section, read the same way
     dict                          a mapping, its values as they are
 
-A field without a default is required. Unknown keys are errors with a
+A field without a default is required; one whose default is None may be left
+out (or null). Unknown keys are errors with a
 suggestion, so a typo never falls back to a default. Checks that involve
 several fields live in the dataclass's ``__post_init__``: a `FieldError` there
 (or a ValueError whose message starts with a field name) becomes the one-line
@@ -172,6 +174,12 @@ class Section:
             raise self.error(key, f"expected one of {', '.join(choices)}, got {show(value)}")
         return value
 
+    def texts(self, key: str, default: Any = ...) -> tuple[str, ...]:
+        value = self.raw(key, default)
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v.strip() for v in value):
+            raise self.error(key, f"expected a list of non-empty strings, got {show(value)}")
+        return tuple(value)
+
     def pair(self, key: str, default: Any = ..., what: str = "a, b") -> tuple[float, float]:
         value = self.raw(key, default)
         if not isinstance(value, (list, tuple)) or len(value) != 2:
@@ -218,6 +226,10 @@ def _is_pair(tp) -> bool:
     return typing.get_origin(tp) is tuple and typing.get_args(tp) == (float, float)
 
 
+def _is_text_list(tp) -> bool:
+    return typing.get_origin(tp) is tuple and typing.get_args(tp) == (str, Ellipsis)
+
+
 def _is_pair_list(tp) -> bool:
     args = typing.get_args(tp)
     return typing.get_origin(tp) is tuple and len(args) == 2 and args[1] is Ellipsis and _is_pair(args[0])
@@ -233,6 +245,9 @@ def _strip_optional(tp):
 def _read_field(s: Section, fl: dataclasses.Field, tp, default: Any) -> Any:
     m = fl.metadata
     key = fl.name
+    if default is None and s.data.get(key) is None:
+        s.used.add(key)            # an optional field left out (or null): None
+        return None
     tp = _strip_optional(tp)
     if dataclasses.is_dataclass(tp):
         if key in s.data:
@@ -251,6 +266,8 @@ def _read_field(s: Section, fl: dataclasses.Field, tp, default: Any) -> Any:
         return s.text(key, default)
     if _is_pair(tp):
         return s.pair(key, default, what=m.get("what", "a, b"))
+    if _is_text_list(tp):
+        return s.texts(key, default)
     if _is_pair_list(tp):
         return s.pairs(key, default, min_items=m.get("min_items", 1), what=m.get("what", "a, b"))
     if typing.get_origin(tp) is dict or tp is dict:

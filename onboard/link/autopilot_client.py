@@ -136,6 +136,7 @@ class AutopilotClient:
         self.claiming = True             # trying to get the wanted mode and arming
         self.in_control = False          # wanted mode + armed, and we got it
         self.released = False            # operator took over: channels handed back
+        self._handing_over: int | None = None   # the mode we asked the autopilot to take over in
         self._mode_backoff = _Backoff(self.ap.retry_initial_s, self.ap.retry_max_s)
         self._arm_backoff = _Backoff(self.ap.retry_initial_s, self.ap.retry_max_s)
         self._set_mode_legacy = False    # DO_SET_MODE unsupported -> SET_MODE message
@@ -265,6 +266,7 @@ class AutopilotClient:
 
     # ------------------------------------------------------------------ control claim
     def _claim_again(self) -> None:
+        self._handing_over = None
         self.claiming = True
         self.released = False
         self._mode_backoff.reset()
@@ -285,7 +287,11 @@ class AutopilotClient:
                       f"{self.output_mode} commands", mode=self.mode_name)
         elif not ok and self.in_control:
             self.in_control = False
-            if self.link == "up" and not self.claiming:
+            if self.link == "up" and not self.claiming and self.mode == self._handing_over:
+                self.released = True
+                self.emit("handed_over", f"autopilot now {self.mode_name}, as asked: RC channels handed "
+                          "back until control is claimed again", mode=self.mode_name)
+            elif self.link == "up" and not self.claiming:
                 # The link is fine, so a person or a failsafe did this: step back.
                 self.released = True
                 self.emit("control_taken_over",
@@ -454,3 +460,14 @@ class AutopilotClient:
 
     def send_hold(self) -> None:
         self.send_set_mode(mavlink2.ROVER_MODE_HOLD)
+
+    def hand_over(self, custom_mode: int) -> None:
+        """Ask the autopilot to take over in `custom_mode` (a swarm command's RTL):
+        once it reports that mode, the RC channels are handed back, with no claim to
+        control until `reclaim`."""
+        self._handing_over = custom_mode
+        self.send_set_mode(custom_mode)
+
+    def reclaim(self) -> None:
+        """Claim the wanted mode and arming again (after a hand-over)."""
+        self._claim_again()

@@ -39,6 +39,11 @@ What it is called with (each call on the event loop, never concurrently):
     stats()                         counters for the shutdown record
     reset()                         the autopilot rebooted (its clock restarted)
     close()                         the process stops
+    formation_shape()               the shape it holds (None: no formation), for
+                                    the formation error a boat reports on the bus
+    change_shape(shape, gains_file) the swarm command (onboard/comms/): swap to
+                                    another shape and gains file, or raise
+                                    MissionCommandError with the reason
 
 Everything a mission computes is pure; it touches the world only through the
 host's `emit` and `error`.
@@ -86,6 +91,10 @@ class MissionHost(Protocol):
     def emit(self, event: str, message: str | None = None, **fields: Any) -> None: ...
 
     def error(self, where: str, exc: BaseException) -> None: ...
+
+
+class MissionCommandError(Exception):
+    """A mission cannot do what a swarm command asks; str() is the reason."""
 
 
 class Mission:
@@ -158,3 +167,10 @@ class Mission:
 
     def close(self) -> None:
         pass
+
+    # ------------------------------------------------------------------ swarm commands
+    def formation_shape(self) -> Any:
+        return None
+
+    def change_shape(self, shape: str, gains_file: str) -> str:
+        raise MissionCommandError(f"mission {self.kind} has no shape to change")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import difflib
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 from onboard.boat_log import log_value as _r
@@ -20,7 +21,7 @@ from onboard.control.own_state import AttitudeState
 from onboard.formation.params import ControlParams, params_for_shape
 from onboard.formation.gain_design import GainDesign, GainDesignError, load_gains
 from onboard.formation.shapes import ShapeError
-from onboard.mission.base import Guidance, Mission, attitude_log_fields
+from onboard.mission.base import Guidance, Mission, MissionCommandError, attitude_log_fields
 from onboard.mission.formation_guidance import FormationGuidance, FormationStatus
 from onboard.perception.attitude_history import AttitudeHistory
 from onboard.perception.frame_queue import process_frames
@@ -107,8 +108,8 @@ class FormationMission(Mission):
     def __init__(self, host):
         super().__init__(host)
         boat = host.cfg
-        self.guidance = FormationGuidance(self.cfg.design, boat.boat_id, dict(self.cfg.control_overrides),
-                                          reverse_thrust=boat.control.speed.reverse_thrust)
+        self.design = self.cfg.design
+        self.guidance = self._guidance(self.design)
         self.neighbours = NeighbourTable(own_id=boat.boat_id)
         keep_ms = max(_ATTITUDE_HISTORY_MIN_MS, int(round(4000 * boat.perception.max_age_s)))
         self.attitudes = AttitudeHistory(keep_ms)     # for the table and the camera pipeline
@@ -117,6 +118,11 @@ class FormationMission(Mission):
         self.status: FormationStatus | None = None
         self._tick_frames = 0
         self._tick_detect_ms = 0.0
+
+    def _guidance(self, design: GainDesign) -> FormationGuidance:
+        boat = self.host.cfg
+        return FormationGuidance(design, boat.boat_id, dict(self.cfg.control_overrides),
+                                 reverse_thrust=boat.control.speed.reverse_thrust)
 
     # ------------------------------------------------------------------ inputs
     def on_message(self, msg: Any, kind: str, boat_ms: int | None) -> None:
@@ -208,3 +214,29 @@ class FormationMission(Mission):
     def close(self) -> None:
         if self.front_end is not None:
             self.front_end.close()
+
+    # ------------------------------------------------------------------ swarm commands
+    def formation_shape(self):
+        return self.design.shape
+
+    def change_shape(self, shape: str, gains_file: str) -> str:
+        """Swap to another gains file beside the configured one (a command off the
+        radio names a file, never a path elsewhere), checked as at start: it must
+        hold `shape`, this boat and a neighbour of it, and suit the control overrides."""
+        if Path(gains_file).name != gains_file or gains_file in (".", ".."):
+            raise MissionCommandError(f"gains_file must be a file name beside {self.cfg.gains_file}, "
+                                      f"got {gains_file!r}")
+        path = Path(self.cfg.gains_file).parent / gains_file
+        boat_id = self.host.cfg.boat_id
+        try:
+            design = load_gains(path)
+            if design.shape.name != shape:
+                raise MissionCommandError(f"{gains_file} holds shape {design.shape.name!r}, not {shape!r}")
+            if not design.row(boat_id):
+                raise MissionCommandError(f"boat {boat_id} senses no neighbour in shape {shape!r}")
+            guidance = self._guidance(design)
+        except (GainDesignError, ShapeError, ValueError) as exc:
+            raise MissionCommandError(f"{gains_file}: {exc}") from None
+        self.design, self.guidance = design, guidance
+        self.host.emit("shape_changed", f"formation now {shape} ({path})", shape=shape, gains_file=str(path))
+        return f"formation now {shape} from {path}"

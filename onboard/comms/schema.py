@@ -154,6 +154,7 @@ FIELDS: dict[str, dict[str, Callable[[Any], Any]]] = {
         "heading_rad": optional(number), "estimate": optional(ESTIMATE),
         "neighbours": list_of(_neighbour, 255), "shape": optional(text(64)),
         "formation_error_m": optional(number), "battery": BATTERY, "health": HEALTH,
+        "steering": optional(number), "throttle": optional(number),
     },
     "command": {
         "id": text(64), "to": _targets, "command": one_of(COMMANDS),

@@ -5,7 +5,8 @@ run shows exactly what the boat would have said. Pure.
 What comes from the tick record (docs/boat-process.md, "Log"): time, mode,
 arming, control, link, the mission's type and phase, the compass heading, the
 neighbours in the body frame and the own position estimate (the dock's EKF, or
-the autopilot's for a waypoint boat). What the record does not hold comes in
+the autopilot's for a waypoint boat), the steering and throttle it commanded
+(steer_throttle; null in guided). What the record does not hold comes in
 `extra`: the swarm-command state, the battery, the health counters.
 """
 from __future__ import annotations
@@ -54,6 +55,7 @@ def state_body(tick: Mapping[str, Any], *, boat_id: int, name: str, shape: Shape
         "heading_rad": tick.get("heading_rad"), "estimate": _estimate(tick),
         "neighbours": neighbours, "shape": None if shape is None else shape.name,
         "formation_error_m": None if error is None else round(error, 4),
+        "steering": tick.get("steering"), "throttle": tick.get("throttle"),
         "battery": dict(battery or NO_BATTERY),
         "health": dict(health or {"ticks": int(tick.get("tick", 0)), "skipped_ticks": 0,
                                   "perception": tick.get("perception"), "bus_dropped": 0, "errors": 0}),

@@ -65,6 +65,9 @@ def add_sim_command(subparsers) -> None:
     sim.add_argument("--link-outage", action="append", default=[], metavar="BOAT:START_S:END_S",
                      type=link_outage, help="drop all MAVLink traffic of a boat's autopilot over a "
                      "window of scenario time (repeatable; for link-loss tests)")
+    sim.add_argument("--signing-key", default=None, metavar="FILE",
+                     help="MAVLink 2 signing on in every emulated autopilot with this key (as after "
+                     "SETUP_SIGNING): unsigned or wrongly signed commands are refused")
 
 
 def _run_sim(args: argparse.Namespace) -> int:
@@ -93,6 +96,9 @@ def add_swarm_command(subparsers) -> None:
     swarm.add_argument("--fidelity", choices=["sensor", "camera"], default=None,
                        help="relative sensing: records made from truth (sensor, fast) or rendered "
                        "frames through the real detector (camera); default: the scenario's")
+    swarm.add_argument("--signing-key", default=None, metavar="FILE",
+                       help="MAVLink 2 signing on the autopilot links: the emulated autopilots and "
+                       "every boat (autopilot.signing_key) use this key")
     swarm.add_argument("--rf", action="store_true",
                        help="the boats on the Zenoh bus (loopback only; needs the [rf] extra), so "
                        "`scarab monitor --rf-config DIR/shore-rf.yaml` can watch and command them")

@@ -84,8 +84,10 @@ class SimRunner:
     def __init__(self, scenario: Scenario, *, speed_factor: float | None, port_base: int = 14550,
                  log: RunLog | None = None, lockstep_timeout_s: float = 2.0,
                  wait_for_boats: bool = False, startup_timeout_s: float = 60.0,
-                 link_outages: dict[int, list[tuple[float, float]]] | None = None):
+                 link_outages: dict[int, list[tuple[float, float]]] | None = None,
+                 signing_key: bytes | None = None):
         self.scenario = scenario
+        self.signing_key = signing_key      # every autopilot's MAVLink 2 key (None: no signing)
         self.speed_factor = speed_factor
         self.lockstep = speed_factor is None
         self.log = log
@@ -170,7 +172,7 @@ class SimRunner:
             home_lat_deg=self.scenario.home_lat_deg, home_lon_deg=self.scenario.home_lon_deg,
             home_alt_m=self.scenario.home_alt_m, gps_enabled=spec.gps_enabled,
             # each boat's sensor noise is its own stream, reproducible from the run seed
-            seed=self.scenario.seed * 1000 + index)
+            seed=self.scenario.seed * 1000 + index, signing_key=self.signing_key)
         channels = tuple(int(t.servo_channel) for t in model.thrusters)
         ranges = tuple(self._servo_range(autopilot, ch) for ch in channels)
         return SimBoat(spec=spec, vessel=vessel, autopilot=autopilot, servo_channels=channels,

@@ -23,12 +23,20 @@ def sim_command(args: argparse.Namespace) -> int:
     outages: dict[int, list[tuple[float, float]]] = {}
     for boat, start, end in getattr(args, "link_outage", None) or []:
         outages.setdefault(boat, []).append((start, end))
+    signing_key = None
+    if getattr(args, "signing_key", None):
+        from onboard.link.signing import SigningKeyError, read_key_file
+        try:
+            signing_key = read_key_file(args.signing_key)
+        except SigningKeyError as exc:
+            print(f"scarab sim: --signing-key {exc}", file=sys.stderr)
+            return 2
     out_dir = Path(args.out) if args.out else None
     log = RunLog(out_dir / "sim.jsonl") if out_dir else None
     progress = ProgressLine(enabled=not args.quiet)
     try:
         runner = SimRunner(scenario, speed_factor=args.speed, port_base=args.port_base, log=log,
-                           wait_for_boats=args.wait_for_boats, link_outages=outages)
+                           wait_for_boats=args.wait_for_boats, link_outages=outages, signing_key=signing_key)
     except OSError as exc:
         print(f"scarab sim: cannot open the autopilot ports ({exc}); is another simulator "
               f"running? try --port-base", file=sys.stderr)
@@ -43,7 +51,8 @@ def sim_command(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, request_stop)
 
     speed_text = "max (lockstep)" if args.speed is None else f"{args.speed:g}x real time"
-    print(f"scarab sim: scenario {scenario.name}, seed {scenario.seed}, speed {speed_text}", flush=True)
+    print(f"scarab sim: scenario {scenario.name}, seed {scenario.seed}, speed {speed_text}"
+          + (", MAVLink 2 signing on" if signing_key else ""), flush=True)
     for boat in scenario.boats:
         print(f"boat {boat.boat_id} autopilot listening on udp 127.0.0.1:"
               f"{autopilot_port(args.port_base, boat.boat_id)}", flush=True)
@@ -52,7 +61,7 @@ def sim_command(args: argparse.Namespace) -> int:
                   seed=scenario.seed, speed=args.speed, control_period_s=scenario.control_period_s,
                   physics_rate_hz=scenario.physics_rate_hz,
                   boats=[{"id": b.boat_id, "model": b.model, "gps": b.gps_enabled} for b in scenario.boats],
-                  environment=scenario.environment)
+                  environment=scenario.environment, **({"signing": True} if signing_key else {}))
 
     duration_s = args.duration if args.duration else scenario.duration_s
 

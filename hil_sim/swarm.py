@@ -69,7 +69,7 @@ def shore_rf_section(scenario: Scenario, port_base: int) -> dict[str, Any]:
 
 
 def boat_config_for(scenario: Scenario, boat_index: int, out_dir: Path, port_base: int,
-                    output_mode: str | None, rf: bool = False) -> dict[str, Any]:
+                    output_mode: str | None, rf: bool = False, signing_key: str | None = None) -> dict[str, Any]:
     spec = scenario.boats[boat_index]
     fixed: dict[str, Any] = {
         "boat_id": spec.boat_id,
@@ -86,6 +86,8 @@ def boat_config_for(scenario: Scenario, boat_index: int, out_dir: Path, port_bas
         fixed["perception"] = {"url": f"tcp:127.0.0.1:{perception_port(autopilot_port(port_base, spec.boat_id))}"}
     if rf:
         fixed["rf"] = boat_rf_section(scenario, spec.boat_id, port_base)
+    if signing_key:
+        fixed["autopilot"]["signing_key"] = str(Path(signing_key).resolve())
     return deep_merge(spec.boat_config, fixed)
 
 
@@ -186,7 +188,8 @@ def swarm_command(args: argparse.Namespace) -> int:
         print(f"scarab swarm: formation gains for {scenario.fleet.shape} in {gains_path}", flush=True)
     config_paths = []
     for index, spec in enumerate(scenario.boats):
-        config = boat_config_for(scenario, index, out_dir, args.port_base, args.output_mode, rf=rf)
+        config = boat_config_for(scenario, index, out_dir, args.port_base, args.output_mode, rf=rf,
+                                 signing_key=getattr(args, "signing_key", None))
         path = out_dir / f"boat-{spec.boat_id}.yaml"
         path.write_text(yaml.safe_dump(config, sort_keys=False))
         config_paths.append(path)
@@ -211,6 +214,8 @@ def swarm_command(args: argparse.Namespace) -> int:
         sim_args += ["--duration", str(args.duration)]
     if args.fidelity:
         sim_args += ["--fidelity", args.fidelity]
+    if getattr(args, "signing_key", None):
+        sim_args += ["--signing-key", args.signing_key]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     print(f"scarab swarm: {scenario.name} with {len(scenario.boats)} boat(s), seed {scenario.seed}, "
           f"speed {speed}; output in {out_dir}", flush=True)

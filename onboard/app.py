@@ -65,6 +65,10 @@ class BoatProcess:
         self.output = make_output(cfg.output_mode, cfg.control)
         self.conn = MavlinkConnection(cfg.autopilot.url, cfg.boat_id, COMPANION_COMPONENT_ID,
                                       on_message=self._on_message, on_batch=self._on_batch)
+        self.signing = None
+        if cfg.autopilot.signing_key:
+            from onboard.link.signing import LinkSigning
+            self.signing = LinkSigning(cfg.autopilot.signing_key, self.conn.mav)
         self.client = AutopilotClient(cfg.autopilot, cfg.output_mode, self.conn, self.emit,
                                       steering_telemetry=self.mission.steering_telemetry,
                                       extra_streams_hz=dict(self.mission.extra_streams_hz))
@@ -268,6 +272,8 @@ class BoatProcess:
                  "autopilot_url": cfg.autopilot.url, "period_s": cfg.control.period_s,
                  "mission_type": cfg.mission_type, "log_schema": LOG_SCHEMA,
                  "rf": rf_start_fields(cfg.rf, bus_state)}
+        if self.signing is not None:
+            start["autopilot_signing"] = True
         start.update(self.mission.start_fields())
         self.log.write(start)
         self.log.flush()
@@ -326,6 +332,8 @@ class BoatProcess:
                     self.client.supervise()
                     if self.comms is not None:
                         self.comms.service()
+                if self.signing is not None:
+                    self.signing.supervise(self.emit)
             except Exception as exc:
                 self.error("link supervision", exc)
 
@@ -349,6 +357,9 @@ class BoatProcess:
             self.error("mission statistics", exc)
         if self.comms is not None:
             extra.update(self.comms.stats())
+        if self.signing is not None:
+            self.signing.save()
+            extra["signing_rejected"] = self.signing.rejected
         self.emit("shutdown", f"stopped after {self.ticks} control ticks"
                   + ("; asked the autopilot for HOLD" if self.cfg.on_exit == "hold_mode" else ""),
                   ticks=self.ticks, rx_messages=self.conn.rx_messages, tx_messages=self.conn.tx_messages,

@@ -16,7 +16,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ..truth import VehicleTruth
 from .params import ParamTable, default_params_path
-from .protocol import AutopilotCore
+from .protocol import GPS_EPOCH_AT_BOOT_US, AutopilotCore
+from .signing import EmulatorSigning
 
 _MAX_DATAGRAM = 65535
 
@@ -27,7 +28,7 @@ class AutopilotEmulator:
     def __init__(self, boat_id: int = 1, listen_host: str = "127.0.0.1", listen_port: int = 14550,
                  params_file: str | Path | None = None, home_lat_deg: float = 0.0,
                  home_lon_deg: float = 0.0, home_alt_m: float = 0.0, gps_enabled: bool = True,
-                 seed: int = 0) -> None:
+                 seed: int = 0, signing_key: bytes | None = None) -> None:
         if not isinstance(boat_id, int) or not 1 <= boat_id <= 255:
             raise ValueError(f"boat_id must be an integer 1..255 (it is the MAVLink system id), got {boat_id!r}")
         if not -90.0 <= home_lat_deg <= 90.0 or not -180.0 <= home_lon_deg <= 180.0:
@@ -50,6 +51,9 @@ class AutopilotEmulator:
         self.core = AutopilotCore(self.params, home_lat_deg, home_lon_deg, home_alt_m, seed=seed)
         self._mav = mav.MAVLink(None, srcSystem=boat_id, srcComponent=1)
         self._mav.robust_parsing = True
+        # MAVLink 2 signing, as if SETUP_SIGNING had set signing_key (signing.py)
+        self.signing = EmulatorSigning(GPS_EPOCH_AT_BOOT_US / 1e6, signing_key)
+        self.signing.attach(self._mav)
         self._parsers: dict[tuple[str, int], mav.MAVLink] = {}
         self.peers: list[tuple[str, int]] = []
         self._link_down = False
@@ -92,12 +96,16 @@ class AutopilotEmulator:
             if parser is None:
                 parser = mav.MAVLink(None, srcSystem=self.boat_id, srcComponent=1)
                 parser.robust_parsing = True
+                self.signing.attach(parser)
                 self._parsers[addr] = parser
             try:
                 msgs = parser.parse_buffer(data) or []
             except mav.MAVError:
                 msgs = []
             for msg in msgs:
+                if msg.get_type() == "SETUP_SIGNING":
+                    self.signing.handle_setup_signing(msg, self.boat_id)
+                    continue
                 self.core.handle_message(msg, self.now_s)
         self._send(self.core.take_outbox())
         return count

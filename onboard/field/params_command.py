@@ -1,5 +1,6 @@
 """`scarab params`: render a boat's parameter file from the fleet template, compare
-a file with an autopilot, push it, save the autopilot's set.
+a file with an autopilot, push it, save the autopilot's set, set up its MAVLink 2
+signing key.
 
 Exit codes follow diff(1): 0 nothing differs (or everything was applied), 1 something
 differs (or was not applied), 2 trouble (bad arguments, file or link).
@@ -28,6 +29,7 @@ examples:
   scarab params diff boat3.parm --connect udpout:192.168.3.3:14550
   scarab params push boat3.parm --connect /dev/ttyACM0,115200 --backup before.parm
   scarab params save now.parm --connect tcp:127.0.0.1:5760
+  scarab params signing --key boat3.key --generate --connect udpout:192.168.3.3:14550
 exit status: 0 nothing differs / all applied, 1 something differs / not applied, 2 trouble
 """
 
@@ -74,6 +76,17 @@ def register(subparsers) -> None:
     save.add_argument("file", help=".parm file to write")
     _link_arguments(save)
     save.set_defaults(command_prog=save.prog, command_handler=_save)
+    signing = sub.add_parser("signing", help="set an autopilot's MAVLink 2 signing key (SETUP_SIGNING)",
+                             description="Sends the key in SETUP_SIGNING and waits for the autopilot's "
+                             "heartbeat signed with it. The same file is then the boat's "
+                             "autopilot.signing_key. --clear turns signing off again.")
+    signing.add_argument("--key", required=True, metavar="FILE",
+                         help="key file: 32 bytes, raw or 64 hex digits, mode 600")
+    signing.add_argument("--generate", action="store_true", help="write a new random key to FILE first")
+    signing.add_argument("--clear", action="store_true", help="turn the autopilot's signing off (asked signed "
+                         "with FILE's key)")
+    _link_arguments(signing)
+    signing.set_defaults(command_prog=signing.prog, command_handler=_signing)
 
 
 def _no_action(parser: argparse.ArgumentParser):
@@ -163,7 +176,7 @@ def _with_link(args: argparse.Namespace, action) -> int:
     from .param_link import LinkError
     link = None
     try:
-        wanted = read_parm_file(args.file) if args.params_command != "save" else []
+        wanted = read_parm_file(args.file) if args.params_command in ("diff", "push") else []
         link = _open(args)
         return action(link, wanted)
     except (ParmFileError, LinkError) as exc:
@@ -176,6 +189,32 @@ def _with_link(args: argparse.Namespace, action) -> int:
     finally:
         if link is not None:
             link.close()
+
+
+def _signing(args: argparse.Namespace) -> int:
+    import os
+    from onboard.link.signing import SigningKeyError, read_key_file, write_key_file
+    from .signing_setup import clear_signing, setup_signing
+    try:
+        if args.generate:
+            write_key_file(args.key, os.urandom(32))
+            print(f"wrote a new key to {args.key} (mode 600)", file=sys.stderr)
+        key = read_key_file(args.key)
+    except FileExistsError:
+        return _fail(f"--generate: {args.key} exists already; not overwriting a key")
+    except (SigningKeyError, OSError) as exc:
+        return _fail(str(exc))
+
+    def action(link, _wanted) -> int:
+        if args.clear:
+            clear_signing(link, key, args.timeout)
+            print(f"system {link.target_system} no longer signs", file=sys.stderr)
+        else:
+            setup_signing(link, key, args.timeout)
+            print(f"system {link.target_system} now signs with {args.key}; give the boat "
+                  f"autopilot.signing_key: {args.key}", file=sys.stderr)
+        return 0
+    return _with_link(args, action)
 
 
 def _diff(args: argparse.Namespace) -> int:

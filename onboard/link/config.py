@@ -41,12 +41,19 @@ class AutopilotConfig:
     auto_arm: bool = setting(True)             # arm ourselves once in the wanted mode
     retry_initial_s: float = setting(1.0, gt=0)    # first retry delay for mode/arm/stream requests
     retry_max_s: float = setting(8.0, gt=0)        # backoff cap
+    signing_key: str | None = setting(None)    # MAVLink 2 signing key file (onboard/link/signing.py)
 
     def __post_init__(self):
         try:
             parse_udp_url(self.url)
         except ValueError as exc:
             raise FieldError("url", f"{exc}, got {self.url!r}") from None
+        if self.signing_key is not None:
+            from onboard.link.signing import SigningKeyError, read_key_file
+            try:
+                read_key_file(self.signing_key)
+            except SigningKeyError as exc:
+                raise FieldError("signing_key", str(exc)) from None
         if self.retry_max_s < self.retry_initial_s:
             raise FieldError("retry_max_s", f"expected a number >= {self.retry_initial_s:g}, "
                              f"got {self.retry_max_s:g}")

@@ -18,6 +18,10 @@ and writes a JSON-lines log: one line per control tick plus events (schema in
 docs/boat-process.md). The process knows no mission by name. Exit codes: 0
 clean stop (SIGINT/SIGTERM), 1 failure that is not the configuration's fault,
 2 bad configuration.
+
+It runs past 400 lines because it is the one module that wires every room,
+the optional ones (the RF bus, link signing) included; each hook is a line or
+two, and the rooms' own logic lives in their modules.
 """
 from __future__ import annotations
 

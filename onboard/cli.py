@@ -20,6 +20,8 @@ from onboard.distribution import command_entry_points, version_text
 
 # The module a command may find missing -> the extra that installs it.
 EXTRA_OF_MODULE = {"matplotlib": "sim", "cvxpy": "design", "clarabel": "design", "zenoh": "rf", "selenium": "test"}
+# where the module's distribution has another name
+DISTRIBUTION_OF_MODULE = {"zenoh": "eclipse-zenoh"}
 
 EXAMPLES_HEADING = "examples:\n"
 

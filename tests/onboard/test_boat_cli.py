@@ -83,7 +83,8 @@ def test_each_module_the_cli_blames_on_an_extra_is_in_that_extra():
     for module, extra in cli.EXTRA_OF_MODULE.items():
         names = {re.match(r"[A-Za-z0-9._-]+", req).group(0).lower().replace("-", "_")
                  for req in extras[extra]}
-        assert module in names, f"{module} is not in the [{extra}] extra"
+        distribution = cli.DISTRIBUTION_OF_MODULE.get(module, module).lower().replace("-", "_")
+        assert distribution in names, f"{module} is not in the [{extra}] extra"
         base = {re.match(r"[A-Za-z0-9._-]+", req).group(0).lower() for req in PYPROJECT["dependencies"]}
         assert module not in base, f"{module} is a dependency of the boat's own install"
 

@@ -11,12 +11,18 @@ has the picture):
   each control tick: the mission (a plug-in, onboard/mission/) says where to go
     -> output (heading and speed controllers, or GUIDED velocity)
     -> autopilot client (one command per tick, heartbeat, mode, arming)
+  the RF bus (onboard/comms/), only when rf.allowed: swarm commands in (a hold
+    makes the tick neutral), the boat's state out; never needed by a mission
 
 and writes a JSON-lines log (one line per control tick plus events, schema in
 docs/boat-process.md) and the raw MAVLink log of the link beside it; under
 systemd it reports READY, the watchdog and its status (onboard/service_notify.py).
 The process knows no mission by name. Exit codes: 0 clean stop (SIGINT/SIGTERM),
 1 failure that is not the configuration's fault, 2 bad configuration.
+
+It runs past 400 lines because it is the one module that wires every room,
+the optional ones (the RF bus, link signing, the service manager) included;
+each hook is a line or two, and the rooms' own logic lives in their modules.
 """
 from __future__ import annotations
 
@@ -30,6 +36,7 @@ import traceback
 from onboard.boat_log import LOG_SCHEMA, JsonLinesLog, log_value as _r, resolve_log_path
 from onboard.boat_status import control_policy, status_summary
 from onboard.clock import AutopilotClock, BoundaryInputs, ControlTicker
+from onboard.comms.policy import rf_start_fields
 from onboard.config import BoatConfig, ConfigError, load_config
 from onboard.control.output import make_output, tick_command
 from onboard.link.autopilot_client import AutopilotClient
@@ -71,14 +78,23 @@ class BoatProcess:
         self.conn = MavlinkConnection(cfg.autopilot.url, cfg.boat_id, COMPANION_COMPONENT_ID,
                                       on_message=self._on_message, on_batch=self._on_batch)
         self.conn.tap = tlog
+        self.signing = None
+        if cfg.autopilot.signing_key:
+            from onboard.link.signing import LinkSigning
+            self.signing = LinkSigning(cfg.autopilot.signing_key, self.conn.mav)
         self.client = AutopilotClient(cfg.autopilot, cfg.output_mode, self.conn, self.emit,
                                       steering_telemetry=self.mission.steering_telemetry,
                                       extra_streams_hz=dict(self.mission.extra_streams_hz),
                                       takes_control=self.mission.takes_control)
         self.service = ServiceReporter(notifier or Notifier(None),
                                        lambda: status_summary(self.client, self.mission, self.log))
+        self.comms = None
+        if cfg.rf.allowed:
+            from onboard.comms.boat_comms import BoatComms
+            self.comms = BoatComms(self)
         self.last_tick_ms: int | None = None
         self.ticks = 0
+        self.error_count = 0
         self._last_error_print = float("-inf")
         self.stopping = asyncio.Event()
 
@@ -103,6 +119,7 @@ class BoatProcess:
         print(f"[{self.cfg.name}] {message}", flush=True)
 
     def error(self, where: str, exc: BaseException) -> None:
+        self.error_count += 1
         self.log.write({"type": "event", "event": "error", "wall_s": round(time.time(), 3),
                         "ap_time_ms": self.latest_ap_ms, **self.stamps.fields(self.latest_ap_ms),
                         "where": where, "error": f"{type(exc).__name__}: {exc}",
@@ -142,6 +159,8 @@ class BoatProcess:
                 self.inputs.observe(kind, boat_ms)
             self.mission.on_message(msg, kind, boat_ms)
             self.client.handle_message(msg)
+            if self.comms is not None:
+                self.comms.observe(msg, kind)
         except Exception as exc:  # one bad message must not stop the reader
             self.error(f"handling {msg.get_type()}", exc)
 
@@ -204,6 +223,13 @@ class BoatProcess:
             except Exception as exc:
                 self.error("perception stream", exc)
             frames = self.perception.frames.take()
+        held = False
+        if self.comms is not None:
+            try:
+                self.comms.poll()       # a swarm command applies from this tick on
+            except Exception as exc:
+                self.error("rf bus", exc)
+            held = self.comms.holding
         now_s = tick_ms / 1000.0
         period_s = self.cfg.control.period_s
         if self.last_tick_ms is None:
@@ -219,7 +245,7 @@ class BoatProcess:
         try:
             mission.prepare(now_s, frames)
             state = mission.steering_state()
-            ready = (self.client.in_control and state is not None
+            ready = (self.client.in_control and state is not None and not held
                      and state.age_s(now_s) <= self.cfg.control.stale_after_s)
             guidance = mission.step(state, now_s, dt_s) if ready else None
             cmd = tick_command(self.output, ready, guidance, state, dt_s, self.client.released,
@@ -241,6 +267,8 @@ class BoatProcess:
         except Exception as exc:
             self.error("logging the tick", exc)
         record.update(cmd.log_fields())
+        if self.comms is not None:
+            record.update(self.comms.tick_fields())
         self.log.write(record)
         try:
             mission.after_tick(now_s)
@@ -248,6 +276,11 @@ class BoatProcess:
             self.error("after the tick", exc)
         if mission.completed:
             self.client.end_of_mission(self.cfg.mission_end)
+        if self.comms is not None:
+            try:
+                self.comms.after_tick(now_s, record)
+            except Exception as exc:
+                self.error("rf bus", exc)
 
     def _send(self, cmd, now_s: float) -> None:
         try:
@@ -264,8 +297,13 @@ class BoatProcess:
     async def run(self) -> int:
         cfg = self.cfg
         self.conn.open(self.loop)
-        self.log.write(start_record(cfg, self.mission, self.stamps, LOG_SCHEMA,
-                                    None if self.tlog is None else self.tlog.path))
+        bus_state = "off" if self.comms is None else self.comms.open()
+        start = start_record(cfg, self.mission, self.stamps, LOG_SCHEMA,
+                             None if self.tlog is None else self.tlog.path)
+        start["rf"] = rf_start_fields(cfg.rf, bus_state)
+        if self.signing is not None:
+            start["autopilot_signing"] = True
+        self.log.write(start)
         self.log.flush()
         self.status(f"boat {cfg.boat_id} starting: output {cfg.output_mode}, autopilot {cfg.autopilot.url}, "
                     f"{self.mission.describe()}, log {self.log.path}")
@@ -321,6 +359,10 @@ class BoatProcess:
             try:
                 with self.conn.bundle():
                     self.client.supervise()
+                    if self.comms is not None:
+                        self.comms.service()
+                if self.signing is not None:
+                    self.signing.supervise(self.emit)
             except Exception as exc:
                 self.error("link supervision", exc)
             # From this task, not the control tick: the watchdog watches the event loop.
@@ -346,6 +388,11 @@ class BoatProcess:
             extra.update(self.mission.stats())
         except Exception as exc:
             self.error("mission statistics", exc)
+        if self.comms is not None:
+            extra.update(self.comms.stats())
+        if self.signing is not None:
+            self.signing.save()
+            extra["signing_rejected"] = self.signing.rejected
         self.emit("shutdown", f"stopped after {self.ticks} control ticks"
                   + ("; asked the autopilot for HOLD" if self.cfg.on_exit == "hold_mode" else ""),
                   ticks=self.ticks, rx_messages=self.conn.rx_messages, tx_messages=self.conn.tx_messages,
@@ -354,6 +401,8 @@ class BoatProcess:
             self.mission.close()
         except Exception as exc:
             self.error("closing the mission", exc)
+        if self.comms is not None:
+            self.comms.close()
         self.conn.close()
         self.service.stopping(f"stopped after {self.ticks} control ticks")
 

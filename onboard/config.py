@@ -13,6 +13,7 @@ to the code that uses them; this module only assembles them, in this order:
     vision:                            onboard/perception/vision.py  VisionConfig
     estimation:                        onboard/estimation/config.py  EstimationConfig
     preflight:                         onboard/preflight/config.py  PreflightConfig
+    rf:                                onboard/comms/config.py  RfConfig
 
 Everything the boat process needs is decided here, before anything starts: a
 wrong or misspelt key stops the process with one line that names the file, the
@@ -30,6 +31,8 @@ from pathlib import Path
 from typing import Any
 
 from onboard.boat_log import LogConfig
+from onboard.comms.config import RfConfig
+from onboard.comms.policy import zenoh_installed
 from onboard.config_reader import ConfigError, Section, read_dataclass, read_yaml_file, show
 from onboard.control.config import ControlConfig
 from onboard.link.config import AutopilotConfig, default_autopilot_url, parse_udp_url
@@ -69,6 +72,7 @@ class BoatConfig:
     vision: Any = None
     estimation: Any = None        # EstimationConfig, for the missions that localise themselves
     preflight: PreflightConfig = PreflightConfig()    # what `scarab preflight` expects
+    rf: RfConfig = RfConfig()     # the RF policy and the bus (off unless allowed)
 
 
 def _vision(root: Section, mission_cls, mission_cfg) -> Any:
@@ -116,6 +120,9 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     vision = _vision(root, mission_cls, mission)
     estimation = _estimation(root, mission_cls)
     preflight = read_dataclass(root.section("preflight"), PreflightConfig)
+    rf = read_dataclass(root.section("rf"), RfConfig)
+    if rf.allowed and not zenoh_installed():
+        raise root.error("rf.allowed", "true needs eclipse-zenoh (the [rf] extra): pip install 'scarab[rf]'")
     if output_mode not in mission_cls.output_modes:
         # GUIDED velocity targets need the autopilot's position estimate (GPS); these
         # missions run without one, on our own heading loop and open-loop speed.
@@ -126,7 +133,7 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     return BoatConfig(source_file=source, boat_id=boat_id, name=name, autopilot=autopilot,
                       output_mode=output_mode, control=control, mission_type=mission_type, mission=mission,
                       perception=perception, log=log, on_exit=on_exit, mission_end=mission_end,
-                      vision=vision, estimation=estimation, preflight=preflight)
+                      vision=vision, estimation=estimation, preflight=preflight, rf=rf)
 
 
 def load_config(path: str | Path) -> BoatConfig:

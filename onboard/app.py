@@ -8,6 +8,8 @@ has the picture):
     -> telemetry (the latest attitude and position) -> the mission's inputs
   perception stream (TCP, drained at the start of every tick, if the mission reads it)
     -> neighbour records and camera frames -> the mission's inputs
+  or the boat's own cameras (`cameras:`; read and detected on threads, the tick
+    takes the finished detections) -> the mission's inputs
   each control tick: the mission (a plug-in, onboard/mission/) says where to go
     -> output (heading and speed controllers, or GUIDED velocity)
     -> autopilot client (one command per tick, heartbeat, mode, arming)
@@ -53,7 +55,11 @@ class BoatProcess:
         self.latest_ap_ms: int | None = None
         self.mission = mission_class(cfg.mission_type)(self)
         self.perception = None
-        if self.mission.perception_packets:
+        self.cameras = None
+        if self.mission.perception_packets and cfg.cameras:
+            from onboard.perception.camera_feed import CameraFeed
+            self.cameras = CameraFeed(cfg.cameras, cfg.vision, self.emit, self.error)
+        elif self.mission.perception_packets:
             from onboard.perception.input import PerceptionInput
             self.perception = PerceptionInput(cfg.perception.url, self.mission.perception_packets, self.emit,
                                               self.error, lambda: self.clock.offset_ms,
@@ -72,6 +78,8 @@ class BoatProcess:
 
     @property
     def perception_connected(self) -> bool:
+        if self.cameras is not None:
+            return self.cameras.connected
         return self.perception is not None and self.perception.connected
 
     # ------------------------------------------------------------------ events and status
@@ -113,6 +121,8 @@ class BoatProcess:
                 self.latest_ap_ms = ap_ms
                 if rebooted:
                     self._on_reboot()
+                if self.cameras is not None:
+                    self.cameras.observe_autopilot_time(ap_ms)
             self.telemetry.update(msg, boat_ms)
             kind = msg.get_type()
             if boat_ms is not None:
@@ -129,6 +139,8 @@ class BoatProcess:
         self.mission.reset()
         if self.perception is not None:
             self.perception.frames.clear()
+        if self.cameras is not None:
+            self.cameras.reset()
         self.client.on_reboot()
 
     def _fresh_ms(self) -> int | None:
@@ -180,6 +192,8 @@ class BoatProcess:
             except Exception as exc:
                 self.error("perception stream", exc)
             frames = self.perception.frames.take()
+        elif self.cameras is not None:
+            frames = self.cameras.take()        # what the detector finished; never waits for it
         now_s = tick_ms / 1000.0
         period_s = self.cfg.control.period_s
         if self.last_tick_ms is None:
@@ -247,6 +261,8 @@ class BoatProcess:
         self.status(f"boat {cfg.boat_id} starting: output {cfg.output_mode}, autopilot {cfg.autopilot.url}, "
                     f"{self.mission.describe()}, log {self.log.path}")
         try:
+            if self.cameras is not None:
+                self.cameras.start(self.loop)
             if self.perception is not None:
                 self.perception.start(self.loop)
                 await self._wait_for_stream()
@@ -264,6 +280,8 @@ class BoatProcess:
         finally:
             if self.perception is not None:
                 await self.perception.close()
+            if self.cameras is not None:
+                await self.cameras.close()
             self._shutdown()
         return 0
 
@@ -314,6 +332,8 @@ class BoatProcess:
         except Exception as exc:
             self.error("shutdown", exc)
         extra = {} if self.perception is None else self.perception.stats()
+        if self.cameras is not None:
+            extra.update(self.cameras.stats())
         try:
             extra.update(self.mission.stats())
         except Exception as exc:

@@ -12,6 +12,7 @@ to the code that uses them; this module only assembles them, in this order:
     log:                               onboard/boat_log.py  LogConfig
     vision:                            onboard/perception/vision.py  VisionConfig
     estimation:                        onboard/estimation/config.py  EstimationConfig
+    cameras:                           onboard/perception/camera_config.py  CameraSetup (a list)
 
 Everything the boat process needs is decided here, before anything starts: a
 wrong or misspelt key stops the process with one line that names the file, the
@@ -59,6 +60,7 @@ class BoatConfig:
     # a formation fed camera frames; None when neither.
     vision: Any = None
     estimation: Any = None        # EstimationConfig, for the missions that localise themselves
+    cameras: tuple = ()           # CameraSetup per mounted camera; empty: frames come over the perception stream
 
 
 def _vision(root: Section, mission_cls, mission_cfg) -> Any:
@@ -84,6 +86,16 @@ def _estimation(root: Section, mission_cls) -> Any:
     return read_dataclass(root.section("estimation"), EstimationConfig)
 
 
+def _cameras(root: Section, mission_cls, mission_type: str) -> tuple:
+    if root.data.get("cameras") is None:
+        root.used.add("cameras")
+        return ()
+    if "frame" not in mission_cls.perception_packets:
+        raise root.error("cameras", f"mission.type {mission_type} does not use cameras (formation and dock do)")
+    from onboard.perception.camera_config import read_cameras
+    return read_cameras(root)
+
+
 def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     """Validate an already-parsed YAML document (used by tests and by the launcher)."""
     root = Section(source, "", data)
@@ -104,6 +116,7 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     on_exit = root.choice("on_exit", EXIT_ACTIONS, "neutral")
     vision = _vision(root, mission_cls, mission)
     estimation = _estimation(root, mission_cls)
+    cameras = _cameras(root, mission_cls, mission_type)
     if output_mode not in mission_cls.output_modes:
         # GUIDED velocity targets need the autopilot's position estimate (GPS); these
         # missions run without one, on our own heading loop and open-loop speed.
@@ -113,7 +126,8 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     root.finish()
     return BoatConfig(source_file=source, boat_id=boat_id, name=name, autopilot=autopilot,
                       output_mode=output_mode, control=control, mission_type=mission_type, mission=mission,
-                      perception=perception, log=log, on_exit=on_exit, vision=vision, estimation=estimation)
+                      perception=perception, log=log, on_exit=on_exit, vision=vision, estimation=estimation,
+                      cameras=cameras)
 
 
 def load_config(path: str | Path) -> BoatConfig:

@@ -49,7 +49,7 @@ from onboard.perception.cube import CubeFix
 from onboard.perception.frame import Frame, FrameError, frame_from_packet
 from onboard.perception.pose import Attitude
 from onboard.perception.record import NeighbourRecord
-from onboard.perception.vision import VisionConfig, VisionPipeline, VisionResult
+from onboard.perception.vision import DetectedFrame, VisionConfig, VisionPipeline, VisionResult
 from onboard.perception.wire import Packet
 
 # A cube_relative covariance is floored at (1 cm)^2 per axis after the compass
@@ -125,6 +125,25 @@ class VisionFrontEnd:
         return self.process(frame, offset_ms)
 
     def process(self, frame: Frame, offset_ms: int) -> FrameResult:
+        return self._process(frame, offset_ms, None)
+
+    def process_detected(self, detected: DetectedFrame, offset_ms: int) -> FrameResult:
+        """A frame whose tags a camera's detector thread already found
+        (onboard/perception/camera_feed.py): the geometry, here and now."""
+        if detected.frame is None:
+            self.counters.frames += 1
+            self.counters.bad_frames += 1
+            return FrameResult(None, None, None, detected.error)
+        return self._process(detected.frame, offset_ms, detected)
+
+    def process_input(self, item: Packet | DetectedFrame, offset_ms: int) -> FrameResult:
+        """What a mission's tick is handed: a `frame` packet of the perception
+        stream, or a detected frame of the boat's own cameras."""
+        if isinstance(item, DetectedFrame):
+            return self.process_detected(item, offset_ms)
+        return self.process_packet(item, offset_ms)
+
+    def _process(self, frame: Frame, offset_ms: int, detected: DetectedFrame | None) -> FrameResult:
         c = self.counters
         c.frames += 1
         if not isinstance(frame, Frame):
@@ -135,7 +154,10 @@ class VisionFrontEnd:
         if attitude is None:
             c.no_attitude += 1
             return FrameResult(capture_ms, None, None, "no IMU attitude at the frame's capture time")
-        result = self.pipeline.process(frame, attitude)
+        if detected is None:
+            result = self.pipeline.process(frame, attitude)
+        else:
+            result = self.pipeline.locate(detected, attitude)
         if result.error is not None:
             c.bad_frames += 1
             return FrameResult(capture_ms, result, attitude, result.error)
@@ -254,6 +276,9 @@ class Localiser:
 
     def process_packet(self, packet: Packet, offset_ms: int) -> FrameResult:
         return self._use(self.front_end.process_packet(packet, offset_ms))
+
+    def process_input(self, item: Packet | DetectedFrame, offset_ms: int) -> FrameResult:
+        return self._use(self.front_end.process_input(item, offset_ms))
 
     def process_frame(self, frame: Frame, offset_ms: int) -> FrameResult:
         return self._use(self.front_end.process(frame, offset_ms))

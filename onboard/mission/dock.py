@@ -22,6 +22,7 @@ from onboard.localisation import GpsFixReader, LocalisationEstimate, Localiser, 
 from onboard.mission.base import Guidance, Mission, attitude_log_fields
 from onboard.mission.dock_guidance import (ApproachConfig, CubePose, DockConfig, DockGuidance, DockStatus,
                                            HoldConfig, SearchConfig)
+from onboard.perception.config import seen_through
 from onboard.perception.frame_queue import process_frames
 
 _OTHER_MISSION_KEYS = ("waypoints_ned_m", "speed_mps", "start_from_current_position", "guidance",
@@ -141,7 +142,7 @@ class DockMission(Mission):
         self._tick_frames = len(frames)
         offset_ms = self.host.clock.offset_ms
         results, self._tick_detect_ms = process_frames(
-            frames, lambda packet: self.localiser.process_packet(packet, offset_ms), self.host.error)
+            frames, lambda item: self.localiser.process_input(item, offset_ms), self.host.error)
         self._tick_fixes = [out.cube_fix for out in results if out.cube_fix is not None]
 
     # ------------------------------------------------------------------ the tick
@@ -238,7 +239,7 @@ class DockMission(Mission):
     def describe(self) -> str:
         d = self.cfg.dock
         return (f"dock at {d.standoff_cube_m[0]:g}, {d.standoff_cube_m[1]:g} m in the cube's frame "
-                f"(NED {d.standoff_ned[0]:.1f}, {d.standoff_ned[1]:.1f}), perception {self.host.cfg.perception.url}")
+                f"(NED {d.standoff_ned[0]:.1f}, {d.standoff_ned[1]:.1f}), {seen_through(self.host.cfg)}")
 
     def stats(self) -> dict[str, Any]:
         out = self.localiser.front_end.counters.summary()

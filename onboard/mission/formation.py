@@ -23,6 +23,7 @@ from onboard.formation.shapes import ShapeError
 from onboard.mission.base import Guidance, Mission, attitude_log_fields
 from onboard.mission.formation_guidance import FormationGuidance, FormationStatus
 from onboard.perception.attitude_history import AttitudeHistory
+from onboard.perception.config import seen_through
 from onboard.perception.frame_queue import process_frames
 from onboard.perception.neighbours import NeighbourTable
 
@@ -140,7 +141,7 @@ class FormationMission(Mission):
                                             attitudes=self.attitudes)
         offset_ms = self.host.clock.offset_ms
         results, self._tick_detect_ms = process_frames(
-            frames, lambda packet: self.front_end.process_packet(packet, offset_ms), self.host.error)
+            frames, lambda item: self.front_end.process_input(item, offset_ms), self.host.error)
         for out in results:
             self.neighbours.update(out.neighbours)
 
@@ -196,7 +197,7 @@ class FormationMission(Mission):
     def describe(self) -> str:
         m = self.cfg
         return (f"formation {m.shape_name} (senses {', '.join(map(str, m.neighbour_ids))}), "
-                f"perception {self.host.cfg.perception.url}")
+                f"{seen_through(self.host.cfg)}")
 
     def stats(self) -> dict[str, Any]:
         return {} if self.front_end is None else self.front_end.counters.summary()

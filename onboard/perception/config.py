@@ -36,3 +36,11 @@ class PerceptionConfig:
             parse_tcp_url(self.url)
         except ValueError as exc:
             raise FieldError("url", f"{exc}, got {self.url!r}") from None
+
+
+def seen_through(boat_cfg) -> str:
+    """Where a mission's frames come from, for its status line: the boat's own
+    cameras (`cameras:`), or the perception stream."""
+    if boat_cfg.cameras:
+        return "cameras " + ", ".join(c.name for c in boat_cfg.cameras)
+    return f"perception {boat_cfg.perception.url}"

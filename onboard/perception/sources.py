@@ -1,21 +1,17 @@
-"""Camera sources: one interface, several ways to get frames.
+"""Frame sources as async iterators: the simulator's stream, recording and playback.
+(A real camera's frames are read on threads by onboard/perception/camera_feed.py
+through the readers of onboard/perception/capture.py.)
 
-    source = VideoCaptureSource("/dev/video0", camera, clock_ms)   # V4L2 device (or 0, 1, ...)
-    source = VideoCaptureSource("rtsp://10.0.0.5/stream", camera, clock_ms)
-    source = VideoCaptureSource("v4l2src ! videoconvert ! appsink", camera, clock_ms)  # GStreamer
     source = SimStreamSource("127.0.0.1", 14551)         # the simulator's `frame` packets
     source = PacketFrameSource()                          # fed by stream_client.subscribe("frame", ...)
     source = PlaybackSource("runs/dock/frames")          # what FrameRecorder wrote
     async for frame in source: ...                       # Frame(image gray8, capture_time_boot_ms, camera)
 
-Every source is an async iterator of Frame and never blocks the event loop:
-cv2.VideoCapture opens and reads in a one-thread executor (a read waits for
-the next exposure, an RTSP open can take seconds); PNG reading too. A frame
-that cannot be used is counted in `bad_frames` (with `last_error`) and
-skipped - never an exception out of the iterator. Capture times are on the
-autopilot clock: the simulator stamps its frames; a real camera's frame is
-stamped by `clock_ms()` (the boat's estimate of autopilot time now) when the
-read returns, minus `latency_ms` (exposure to delivery, measured per camera).
+Every source is an async iterator of Frame and never blocks the event loop
+(PNG reading and writing run in a one-thread executor). A frame that cannot be
+used is counted in `bad_frames` (with `last_error`) and skipped - never an
+exception out of the iterator. Capture times are on the autopilot clock, as the
+simulator (or the recording) stamped them.
 """
 from __future__ import annotations
 
@@ -30,16 +26,10 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from onboard.perception.camera_model import CameraInfo, CameraModelError
+from onboard.perception.capture import (RECORDING_FORMAT as PLAYBACK_FORMAT, RECORDING_INDEX as PLAYBACK_INDEX,
+                                        load_playback_index)
 from onboard.perception.frame import Frame, FrameError, check_gray8, frame_from_packet
 from onboard.perception.wire import Packet, PacketDecoder, WireError
-
-PLAYBACK_INDEX = "index.json"
-PLAYBACK_FORMAT = "scarab-frames-1"
-
-
-class CameraOpenError(RuntimeError):
-    """A source that cannot start; the message says which and why."""
 
 
 class CameraSource:
@@ -76,117 +66,6 @@ class CameraSource:
 
     async def __aexit__(self, *exc) -> None:
         await self.close()
-
-
-# --------------------------------------------------------------------- cv2.VideoCapture
-
-def describe_capture_spec(spec: int | str) -> tuple[int | str, int, str]:
-    """(argument for cv2.VideoCapture, API preference, description) for a spec:
-    an int or digit string = V4L2 device index; /dev/videoN = V4L2 device path;
-    a string with '!' = GStreamer pipeline; rtsp://, http(s):// = network stream
-    (FFmpeg); anything else = a video file or image sequence (FFmpeg / images)."""
-    if isinstance(spec, int) or (isinstance(spec, str) and spec.isdigit()):
-        return int(spec), cv2.CAP_V4L2, f"V4L2 device {int(spec)}"
-    if not isinstance(spec, str) or not spec.strip():
-        raise CameraOpenError(f"camera source must be a device index, path, URL or pipeline, got {spec!r}")
-    if spec.startswith("/dev/video"):
-        return spec, cv2.CAP_V4L2, f"V4L2 device {spec}"
-    if "!" in spec:
-        return spec, cv2.CAP_GSTREAMER, f"GStreamer pipeline {spec!r}"
-    if re.match(r"^(rtsp|rtsps|http|https|udp|tcp)://", spec):
-        return spec, cv2.CAP_FFMPEG, f"stream {spec}"
-    return spec, cv2.CAP_ANY, f"file {spec}"
-
-
-def opencv_has_gstreamer() -> bool:
-    info = cv2.getBuildInformation()
-    m = re.search(r"GStreamer:\s*(\S+)", info)
-    return bool(m and m.group(1).upper() != "NO")
-
-
-def to_gray8(image: np.ndarray) -> np.ndarray:
-    """What VideoCapture returns (BGR, BGRA, grey, 16-bit) -> grey uint8."""
-    if image is None:
-        raise FrameError("camera returned no image")
-    if image.dtype == np.uint16:
-        image = (image >> 8).astype(np.uint8)
-    if image.ndim == 3 and image.shape[2] == 3:
-        return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-    if image.ndim == 3 and image.shape[2] == 4:
-        return cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY)
-    return check_gray8(image)
-
-
-class VideoCaptureSource(CameraSource):
-    def __init__(self, spec: int | str, camera: CameraInfo, clock_ms: Callable[[], int | None],
-                 latency_ms: int = 0, max_failed_reads: int = 50):
-        super().__init__()
-        self.spec = spec
-        self.camera = camera
-        self.name = camera.name
-        self.clock_ms = clock_ms
-        self.latency_ms = int(latency_ms)
-        self.max_failed_reads = max_failed_reads
-        self._argument, self._api, self.description = describe_capture_spec(spec)
-        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"camera-{camera.name}")
-        self._capture: cv2.VideoCapture | None = None
-        self._ended = False
-
-    def _open_blocking(self) -> cv2.VideoCapture:
-        if self._api == cv2.CAP_GSTREAMER and not opencv_has_gstreamer():
-            raise CameraOpenError(f"camera {self.name!r}: cannot open {self.description}: this OpenCV "
-                                  "was built without GStreamer (cv2.getBuildInformation())")
-        capture = cv2.VideoCapture(self._argument, self._api)
-        if not capture.isOpened():
-            capture.release()
-            raise CameraOpenError(f"camera {self.name!r}: cannot open {self.description}")
-        k = self.camera.intrinsics
-        if self._api == cv2.CAP_V4L2:
-            # ask for the calibrated size; a camera that cannot give it is caught per frame
-            capture.set(cv2.CAP_PROP_FRAME_WIDTH, k.width_px)
-            capture.set(cv2.CAP_PROP_FRAME_HEIGHT, k.height_px)
-        return capture
-
-    async def open(self) -> None:
-        if self._capture is None:
-            self._capture = await asyncio.get_running_loop().run_in_executor(self._executor, self._open_blocking)
-
-    def _read_blocking(self) -> tuple[bool, np.ndarray | None]:
-        return self._capture.read()
-
-    async def read(self) -> Frame | None:
-        if self._ended:
-            return None
-        await self.open()
-        loop = asyncio.get_running_loop()
-        failures = 0
-        while True:
-            ok, image = await loop.run_in_executor(self._executor, self._read_blocking)
-            stamp = self.clock_ms()
-            if not ok:
-                failures += 1
-                if self._api == cv2.CAP_ANY or failures >= self.max_failed_reads:
-                    self._ended = True          # a file ends; a live camera that keeps failing is gone
-                    self.last_error = f"{self.description}: no more frames"
-                    return None
-                continue
-            try:
-                gray = check_gray8(to_gray8(image), self.camera)
-            except FrameError as exc:
-                self._bad(str(exc))
-                continue
-            if stamp is None:
-                self._bad("no autopilot time yet to stamp the frame with")
-                continue
-            self.frames += 1
-            return Frame(gray, int(stamp) - self.latency_ms, self.camera)
-
-    async def close(self) -> None:
-        capture, self._capture = self._capture, None
-        if capture is not None:
-            await asyncio.get_running_loop().run_in_executor(self._executor, capture.release)
-        self._executor.shutdown(wait=False)
-        self._ended = True
 
 
 # --------------------------------------------------------------------- the simulator's stream
@@ -360,29 +239,6 @@ class FrameRecorder:
 
     def close(self) -> None:
         self.flush()
-
-
-def load_playback_index(folder: str | os.PathLike) -> tuple[dict[str, CameraInfo], list[dict]]:
-    """(cameras, frame entries) of a recording; CameraOpenError says what is wrong."""
-    path = Path(folder) / PLAYBACK_INDEX
-    try:
-        index = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise CameraOpenError(f"no recording at {folder} ({PLAYBACK_INDEX} missing)") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise CameraOpenError(f"cannot read {path}: {exc}") from None
-    if not isinstance(index, dict) or index.get("format") != PLAYBACK_FORMAT:
-        raise CameraOpenError(f"{path} is not a {PLAYBACK_FORMAT} index")
-    try:
-        cameras = {name: CameraInfo.from_wire(dict(wire, camera=name)) for name, wire in index["cameras"].items()}
-        frames = list(index["frames"])
-        for i, entry in enumerate(frames):
-            if not (isinstance(entry, dict) and isinstance(entry.get("file"), str)
-                    and isinstance(entry.get("time_boot_ms"), int) and entry.get("camera") in cameras):
-                raise CameraOpenError(f"{path}: frame entry {i} is malformed: {entry!r}")
-    except (KeyError, TypeError, AttributeError, CameraModelError) as exc:
-        raise CameraOpenError(f"{path}: bad index ({exc})") from None
-    return cameras, frames
 
 
 class PlaybackSource(CameraSource):

@@ -34,7 +34,7 @@ from typing import Any
 import cv2
 
 from onboard.perception.cube import CORNER_SD_PX_BY_DETECTOR, CubeFix, CubeLocaliser, FixNoiseModel
-from onboard.perception.detector import DetectorConfig, TagDetection, make_detector
+from onboard.perception.detector import DetectorConfig, TagDetection, TagDetector, make_detector
 from onboard.perception.frame import Frame, FrameError, check_gray8
 from onboard.perception.pose import Attitude
 from onboard.perception.record import NeighbourRecord
@@ -201,28 +201,67 @@ class VisionPipeline:
         return self._boat_layouts[boat_id]
 
     def process(self, frame: Frame | Any, attitude: Attitude) -> VisionResult:
+        """detect() then locate(): the whole pipeline on one frame."""
+        return self.locate(self.detect(frame), attitude)
+
+    def detect(self, frame: Frame | Any) -> "DetectedFrame":
+        """The pixel work (tags in the image), with no attitude: what a camera's
+        detector thread runs (onboard/perception/camera_feed.py)."""
+        detected = detect_tags(self.detector, frame)
+        if detected.error is not None:
+            self.bad_frames += 1
+        return detected
+
+    def locate(self, detected: "DetectedFrame", attitude: Attitude) -> VisionResult:
+        """The geometry of detected tags: the cube fix and the neighbour records,
+        with the IMU attitude at the frame's capture time."""
+        frame = detected.frame
+        if detected.error is not None:
+            if frame is None:
+                return VisionResult(None, None, error=detected.error)
+            return VisionResult(frame.capture_time_boot_ms, frame.camera.name, error=detected.error)
         start = time.perf_counter()
-        if not isinstance(frame, Frame):
-            self.bad_frames += 1
-            return VisionResult(None, None, error=f"not a frame: {type(frame).__name__}")
+        detections = list(detected.detections)
         try:
-            image = check_gray8(frame.image, frame.camera)
-        except FrameError as exc:
-            self.bad_frames += 1
-            return VisionResult(frame.capture_time_boot_ms, frame.camera.name, error=str(exc))
-        try:
-            detections = self.detector.detect(image)
-            detect_ms = self.detector.last_detect_ms
             fix = None
             if self.localiser is not None:
                 fix = self.localiser.locate(detections, frame.camera, attitude, frame.capture_time_boot_ms)
             neighbours = observe_neighbours(detections, frame.camera, attitude, frame.capture_time_boot_ms,
                                             self.own_boat_id, self._layout_for)
-        except (FrameError, cv2.error, ValueError, FloatingPointError, ArithmeticError,
-                IndexError) as exc:   # a frame the maths cannot handle is a bad frame, not a crash
+        except _BAD_FRAME_ERRORS as exc:
             self.bad_frames += 1
             return VisionResult(frame.capture_time_boot_ms, frame.camera.name,
                                 error=f"{type(exc).__name__}: {exc}")
         self.frames += 1
         return VisionResult(frame.capture_time_boot_ms, frame.camera.name, tuple(detections), fix,
-                            tuple(neighbours), None, detect_ms, (time.perf_counter() - start) * 1000.0)
+                            tuple(neighbours), None, detected.detect_ms,
+                            detected.detect_ms + (time.perf_counter() - start) * 1000.0)
+
+
+# A frame the maths cannot handle is a bad frame, not a crash.
+_BAD_FRAME_ERRORS = (FrameError, cv2.error, ValueError, FloatingPointError, ArithmeticError, IndexError)
+
+
+@dataclass(frozen=True)
+class DetectedFrame:
+    """A frame and the tags found in it: the pipeline's first half (frame None:
+    not a frame at all; error set: nothing found, say why)."""
+    frame: Frame | None
+    detections: tuple[TagDetection, ...] = ()
+    detect_ms: float = 0.0
+    error: str | None = None
+
+
+def detect_tags(detector: TagDetector, frame: Frame | Any) -> DetectedFrame:
+    """One frame through a detector; a frame that is not usable gives `error`."""
+    if not isinstance(frame, Frame):
+        return DetectedFrame(None, error=f"not a frame: {type(frame).__name__}")
+    try:
+        image = check_gray8(frame.image, frame.camera)
+    except FrameError as exc:
+        return DetectedFrame(frame, error=str(exc))
+    try:
+        detections = detector.detect(image)
+    except _BAD_FRAME_ERRORS as exc:
+        return DetectedFrame(frame, error=f"{type(exc).__name__}: {exc}")
+    return DetectedFrame(frame, tuple(detections), detector.last_detect_ms)

@@ -1,21 +1,20 @@
-"""Camera sources: the simulator's stream over a real TCP socket on 127.0.0.1,
-recording and playback, and cv2.VideoCapture on a real video file."""
+"""Frame sources: the simulator's stream over a real TCP socket on 127.0.0.1,
+recording and playback (a real camera's readers: test_camera_capture.py)."""
 from __future__ import annotations
 
 import asyncio
-import math
 
-import cv2
 import numpy as np
 import pytest
 
 from hil_sim.camera.stream import CameraRig, RigCamera, scene_objects
 from hil_sim.perception_server import PerceptionServer
 from hil_sim.truth import VehicleTruth
-from onboard.perception.camera_model import CameraInfo, CameraIntrinsics, default_camera
+from onboard.perception.camera_model import default_camera
 from onboard.perception.frame import Frame
-from onboard.perception.sources import (CameraOpenError, FrameRecorder, PacketFrameSource, PlaybackSource,
-                                        RecordingSource, SimStreamSource, VideoCaptureSource)
+from onboard.perception.capture import CameraOpenError
+from onboard.perception.sources import (FrameRecorder, PacketFrameSource, PlaybackSource,
+                                        RecordingSource, SimStreamSource)
 from onboard.perception.tag_layout import CubePlacement
 
 
@@ -152,52 +151,3 @@ def test_playback_of_a_broken_recording(tmp_path):
         frames = [f async for f in src]
         assert [f.capture_time_boot_ms for f in frames] == [6] and src.bad_frames == 1
     asyncio.run(main())
-
-
-def test_video_capture_source_reads_a_file_in_an_executor(tmp_path):
-    path = str(tmp_path / "clip.avi")
-    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (320, 240))
-    assert writer.isOpened()
-    for k in range(5):
-        img = np.full((240, 320, 3), 40 * k, np.uint8)
-        writer.write(img)
-    writer.release()
-    camera = CameraInfo("file", CameraIntrinsics.from_hfov(320, 240, math.radians(60)))
-    clock = iter(range(1000, 2000, 100))
-
-    async def main():
-        ticks = []
-
-        async def ticker():                 # the loop keeps running while frames are read
-            while True:
-                ticks.append(1)
-                await asyncio.sleep(0.001)
-        task = asyncio.create_task(ticker())
-        src = VideoCaptureSource(path, camera, lambda: next(clock), latency_ms=30)
-        frames = [f async for f in src]
-        await src.close()
-        task.cancel()
-        return frames, ticks
-    frames, ticks = asyncio.run(main())
-    assert len(frames) == 5
-    assert [f.capture_time_boot_ms for f in frames] == [970, 1070, 1170, 1270, 1370]
-    assert all(f.image.shape == (240, 320) and f.image.dtype == np.uint8 for f in frames)
-    assert abs(int(frames[2].image.mean()) - 80) <= 3
-    assert ticks
-
-
-def test_video_capture_errors_are_one_line_reasons(tmp_path):
-    camera = default_camera()
-
-    async def open_it(spec):
-        src = VideoCaptureSource(spec, camera, lambda: 0)
-        try:
-            await src.open()
-        finally:
-            await src.close()
-    with pytest.raises(CameraOpenError, match="cannot open file"):
-        asyncio.run(open_it(str(tmp_path / "nothing.avi")))
-    with pytest.raises(CameraOpenError, match="V4L2 device /dev/video99"):
-        asyncio.run(open_it("/dev/video99"))
-    with pytest.raises(CameraOpenError, match="GStreamer"):
-        asyncio.run(open_it("videotestsrc ! videoconvert ! appsink"))

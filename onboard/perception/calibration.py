@@ -80,8 +80,9 @@ def _intrinsics(path: Path, width: Any, height: Any, K: np.ndarray, dist: np.nda
 def _read_filestorage(path: Path) -> CameraIntrinsics:
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_AUTO)
-    except cv2.error as exc:
-        reason = str(exc).strip().splitlines()[-1] if str(exc).strip() else "unreadable"
+    except (cv2.error, SystemError) as exc:     # SystemError: the binding's wrapper of a parse error
+        text = str(exc).strip() if isinstance(exc, cv2.error) else ""
+        reason = text.splitlines()[-1] if text else "OpenCV cannot parse it"
         raise CalibrationError(f"{path}: not an OpenCV FileStorage file ({reason})") from None
     try:
         if not fs.isOpened():

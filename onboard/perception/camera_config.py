@@ -79,7 +79,7 @@ def read_camera(s: Section, base: Path) -> CameraSetup:
     height = s.integer("height_px", 0, ge=0, le=16384)
     if (width == 0) != (height == 0):
         raise s.error("width_px" if width == 0 else "height_px", "give both width_px and height_px, or neither")
-    rate = s.number("rate_hz", 0.0, ge=0.0, le=240.0)
+    rate = s.number("rate_hz", 0.0, ge=0.0, le=1000.0)
     pixel_format = s.raw("pixel_format", "")
     if not isinstance(pixel_format, str) or len(pixel_format) > 4 or (pixel_format and not pixel_format.isprintable()):
         raise s.error("pixel_format", f"expected a V4L2 FOURCC of up to 4 characters (MJPG, YUYV, GREY), "

@@ -78,9 +78,8 @@ class BoatProcess:
 
     @property
     def perception_connected(self) -> bool:
-        if self.cameras is not None:
-            return self.cameras.connected
-        return self.perception is not None and self.perception.connected
+        source = self.cameras if self.cameras is not None else self.perception
+        return source is not None and source.connected
 
     # ------------------------------------------------------------------ events and status
     def emit(self, event: str, message: str | None = None, **fields) -> None:
@@ -278,10 +277,9 @@ class BoatProcess:
                 self._cancel_settle()
                 await asyncio.gather(supervisor, flusher, return_exceptions=True)
         finally:
-            if self.perception is not None:
-                await self.perception.close()
-            if self.cameras is not None:
-                await self.cameras.close()
+            for source in (self.perception, self.cameras):
+                if source is not None:
+                    await source.close()
             self._shutdown()
         return 0
 

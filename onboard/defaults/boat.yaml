@@ -111,6 +111,21 @@ mission:
 #   ewma: {buffer_length: 10, alpha: 0.3, max_age_s: 1.0}
 #   gps_only_baseline: true          # also run the EKF on IMU + GPS alone (logged)
 
+# The boat's own cameras (formation and dock), one entry per mounted camera; with
+# them no perception stream is opened. docs/field-camera.md, onboard/perception/camera_config.py.
+# cameras:
+#   - name: front
+#     source: v4l2:///dev/v4l/by-id/usb-CAMERA-video-index0   # or gst:PIPELINE, rtsp://..., file:PATH
+#     calibration: front.yaml     # OpenCV FileStorage or ROS camera_info (required; relative: to this file)
+#     width_px: 1280              # asked of a V4L2 device (default: the calibration's size)
+#     height_px: 720
+#     rate_hz: 10                 # asked of a V4L2 device; a folder of images' frame rate
+#     pixel_format: MJPG          # V4L2 FOURCC
+#     mount: {x_m: 0.55, y_m: 0.0, z_m: -0.4, yaw_deg: 0.0, pitch_deg: 0.0, roll_deg: 0.0}   # body frame
+#     latency_ms: 0               # exposure to the read returning (live sources)
+#     playback: realtime          # file sources: realtime (its own rate) or clock (the autopilot's)
+#     start_ms: 0                 # file + clock: autopilot time of the first frame
+
 perception:                    # the perception stream (formation and dock missions)
   # tcp:HOST:PORT; default tcp:127.0.0.1:<autopilot port + 1> (the simulator serves boat i's
   # stream on 14551 + 10*(boat_id-1); on a boat, the camera service)

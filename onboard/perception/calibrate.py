@@ -65,6 +65,9 @@ def parse_board(text: str) -> Board:
     if kind == "chessboard" and (marker or dictionary):
         raise ValueError(f"a chessboard has no markers: expected chessboard:COLSxROWS:SQUARE_M, got {text!r}")
     if kind == "charuco":
+        if not hasattr(cv2.aruco, "CharucoDetector"):
+            raise ValueError(f"ChArUco boards need OpenCV 4.7 or newer (this is {cv2.__version__}); "
+                             "use a chessboard, or calibrate with the opencv-python-headless wheel")
         if not 0 < marker_m < square_m:
             raise ValueError(f"a ChArUco board's marker must be smaller than its square, got {text!r}")
         if dictionary and not hasattr(cv2.aruco, dictionary):

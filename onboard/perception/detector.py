@@ -232,6 +232,9 @@ class ArucoTagDetector:
 
     def __init__(self, config: DetectorConfig = DetectorConfig(kind="aruco")):
         self.config = config
+        if not hasattr(cv2.aruco, "ArucoDetector"):
+            raise RuntimeError(f"the aruco detector needs OpenCV 4.7 or newer (this is {cv2.__version__}); "
+                               "use vision.detector.kind apriltag3")
         dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = {"subpix": cv2.aruco.CORNER_REFINE_SUBPIX,

@@ -16,7 +16,6 @@ the same frames through the simulator path's code, in this process.
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 

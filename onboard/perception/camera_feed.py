@@ -85,10 +85,12 @@ class CameraChannel:
             except (CameraOpenError, OSError) as exc:
                 self.failures += 1
                 self.last_error = str(exc)
-                feed.report("camera_open_failed", f"camera {self.name}: {exc}; retrying every "
-                            f"{REOPEN_EVERY_S:g} s" if self.failures == 1 else None,
-                            camera=self.name, error=str(exc), failures=self.failures)
-                if not self.setup.source.live:
+                live = self.setup.source.live
+                feed.report("camera_open_failed", f"camera {self.name}: {exc}"
+                            + (f"; retrying every {REOPEN_EVERY_S:g} s" if live else "; not using it")
+                            if self.failures == 1 else None, camera=self.name, error=str(exc),
+                            failures=self.failures)
+                if not live:
                     self.ended = True
                     return
                 feed.stopping.wait(REOPEN_EVERY_S)

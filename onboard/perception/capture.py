@@ -177,6 +177,13 @@ class CaptureReader(FrameReader):
         self._capture = capture
         self._index = 0
 
+    @property
+    def frame_count(self) -> int | None:
+        """A video file's length in frames, as its container says (None: unknown or live)."""
+        if self.live or self._capture is None:
+            return None
+        return int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT) or 0) or None
+
     def read(self) -> RawFrame | None:
         if self._capture is None:
             self.open()

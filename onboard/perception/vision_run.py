@@ -142,9 +142,8 @@ def _sample_every(total: int | None, annotate_n: int) -> int:
 def _known_length(reader) -> int | None:
     if isinstance(reader, FolderReader):
         return len(reader)
-    if isinstance(reader, CaptureReader) and not reader.live and reader._capture is not None:
-        count = int(reader._capture.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
-        return count or None
+    if isinstance(reader, CaptureReader):
+        return reader.frame_count
     return None
 
 

@@ -148,3 +148,24 @@ def test_capture_clock_follows_a_drifting_crystal():
     true_offset_now = 50.0 * 2399 * 20e-6 + 777.0
     assert abs(clock.offset_ms - (true_offset_now + 3.0)) < 0.3
 
+
+
+def test_camera_check_for_preflight(tmp_path):
+    from onboard.config import config_from_mapping
+    from onboard.perception.calibration import save_calibration
+    from onboard.perception.camera_check import check_cameras
+    from onboard.perception.camera_model import CameraIntrinsics
+    for k in range(6):
+        cv2.imwrite(str(tmp_path / f"{k}.png"), np.full((48, 64), 10 * k, np.uint8))
+    save_calibration(tmp_path / "good.yaml", CameraIntrinsics.from_hfov(64, 48, 1.0))
+    save_calibration(tmp_path / "other.yaml", CameraIntrinsics.from_hfov(640, 480, 1.0))
+    cameras = [{"name": "good", "source": "file:.", "calibration": "good.yaml", "rate_hz": 10},
+               {"name": "wrong", "source": "file:.", "calibration": "other.yaml"},
+               {"name": "gone", "source": "v4l2:///dev/video99", "calibration": "good.yaml", "rate_hz": 30}]
+    cfg = config_from_mapping({"boat_id": 1, "mission": {"type": "dock", "standoff_cube_m": [5, 0],
+                                                         "cube": {"north_m": 0, "east_m": 0}},
+                               "cameras": cameras}, str(tmp_path / "boat.yaml"))
+    good, wrong, gone = check_cameras(cfg.cameras, seconds=1.0)
+    assert good.ok and good.frames == 6 and good.line().startswith("camera good: ok: 6 frames")
+    assert not wrong.ok and "calibrated for 640x480" in wrong.problem
+    assert not gone.ok and gone.frames == 0 and "V4L2 device /dev/video99" in gone.line()

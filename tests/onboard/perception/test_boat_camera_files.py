@@ -152,8 +152,11 @@ def test_boat_with_video_cameras_matches_the_simulator_camera_path(tmp_path):
     sa, sb = _shutdown(a), _shutdown(b)
     assert sa["neighbour_records_from_frames"] > 10
     assert sb["neighbour_records_from_frames"] >= 0.8 * sa["neighbour_records_from_frames"]
-    assert sb["camera_frames"] == sum(1 for _ in load_playback_index(recording)[1])
-    assert sb["camera_dropped_frames"] + sb["camera_detected_frames"] == sb["camera_frames"]
+    # the last frames may still wait for an autopilot time the simulator stopped short of,
+    # or for the detector, when the process stops
+    recorded = len(load_playback_index(recording)[1])
+    assert recorded - 2 <= sb["camera_frames"] <= recorded
+    assert sb["camera_frames"] - 2 <= sb["camera_dropped_frames"] + sb["camera_detected_frames"] <= sb["camera_frames"]
     assert set(sb["cameras"]) == {"front", "port"} and sb["camera_clock_offset_ms"] is not None
     events = {r["event"] for r in b if r.get("type") == "event"}
     assert {"camera_open", "camera_ended"} <= events

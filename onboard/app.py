@@ -8,6 +8,8 @@ has the picture):
     -> telemetry (the latest attitude and position) -> the mission's inputs
   perception stream (TCP, drained at the start of every tick, if the mission reads it)
     -> neighbour records and camera frames -> the mission's inputs
+  or the boat's own cameras (`cameras:`; read and detected on threads, the tick
+    takes the finished detections) -> the mission's inputs
   each control tick: the mission (a plug-in, onboard/mission/) says where to go
     -> output (heading and speed controllers, or GUIDED velocity)
     -> autopilot client (one command per tick, heartbeat, mode, arming)
@@ -68,7 +70,11 @@ class BoatProcess:
         self.latest_ap_ms: int | None = None
         self.mission = mission_class(cfg.mission_type)(self)
         self.perception = None
-        if self.mission.perception_packets:
+        self.cameras = None
+        if self.mission.perception_packets and cfg.cameras:
+            from onboard.perception.camera_feed import CameraFeed
+            self.cameras = CameraFeed(cfg.cameras, cfg.vision, self.emit, self.error)
+        elif self.mission.perception_packets:
             from onboard.perception.input import PerceptionInput
             self.perception = PerceptionInput(cfg.perception.url, self.mission.perception_packets, self.emit,
                                               self.error, lambda: self.clock.offset_ms,
@@ -100,7 +106,8 @@ class BoatProcess:
 
     @property
     def perception_connected(self) -> bool:
-        return self.perception is not None and self.perception.connected
+        source = self.cameras if self.cameras is not None else self.perception
+        return source is not None and source.connected
 
     # ------------------------------------------------------------------ events and status
     def emit(self, event: str, message: str | None = None, **fields) -> None:
@@ -151,6 +158,8 @@ class BoatProcess:
                 self.latest_ap_ms = ap_ms
                 if rebooted:
                     self._on_reboot()
+                if self.cameras is not None:
+                    self.cameras.observe_autopilot_time(ap_ms)
             self.telemetry.update(msg, boat_ms)
             kind = msg.get_type()
             if kind == "SYSTEM_TIME":
@@ -172,6 +181,8 @@ class BoatProcess:
         self.mission.reset()
         if self.perception is not None:
             self.perception.frames.clear()
+        if self.cameras is not None:
+            self.cameras.reset()
         self.client.on_reboot()
 
     def _fresh_ms(self) -> int | None:
@@ -223,6 +234,8 @@ class BoatProcess:
             except Exception as exc:
                 self.error("perception stream", exc)
             frames = self.perception.frames.take()
+        elif self.cameras is not None:
+            frames = self.cameras.take()        # what the detector finished; never waits for it
         held = False
         if self.comms is not None:
             try:
@@ -309,6 +322,8 @@ class BoatProcess:
                     f"{self.mission.describe()}, log {self.log.path}")
         self.status(control_policy(cfg, self.mission, self.client.wanted_mode_name))
         try:
+            if self.cameras is not None:
+                self.cameras.start(self.loop)
             if self.perception is not None:
                 self.perception.start(self.loop)
                 await self._wait_for_stream()
@@ -324,8 +339,9 @@ class BoatProcess:
                 self._cancel_settle()
                 await asyncio.gather(supervisor, flusher, return_exceptions=True)
         finally:
-            if self.perception is not None:
-                await self.perception.close()
+            for source in (self.perception, self.cameras):
+                if source is not None:
+                    await source.close()
             self._shutdown()
         return 0
 
@@ -384,6 +400,8 @@ class BoatProcess:
         except Exception as exc:
             self.error("shutdown", exc)
         extra = {} if self.perception is None else self.perception.stats()
+        if self.cameras is not None:
+            extra.update(self.cameras.stats())
         try:
             extra.update(self.mission.stats())
         except Exception as exc:

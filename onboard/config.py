@@ -14,6 +14,7 @@ to the code that uses them; this module only assembles them, in this order:
     estimation:                        onboard/estimation/config.py  EstimationConfig
     preflight:                         onboard/preflight/config.py  PreflightConfig
     rf:                                onboard/comms/config.py  RfConfig
+    cameras:                           onboard/perception/camera_config.py  CameraSetup (a list)
 
 Everything the boat process needs is decided here, before anything starts: a
 wrong or misspelt key stops the process with one line that names the file, the
@@ -73,6 +74,7 @@ class BoatConfig:
     estimation: Any = None        # EstimationConfig, for the missions that localise themselves
     preflight: PreflightConfig = PreflightConfig()    # what `scarab preflight` expects
     rf: RfConfig = RfConfig()     # the RF policy and the bus (off unless allowed)
+    cameras: tuple = ()           # CameraSetup per mounted camera; empty: frames come over the perception stream
 
 
 def _vision(root: Section, mission_cls, mission_cfg) -> Any:
@@ -96,6 +98,16 @@ def _estimation(root: Section, mission_cls) -> Any:
         return None
     from onboard.estimation import EstimationConfig
     return read_dataclass(root.section("estimation"), EstimationConfig)
+
+
+def _cameras(root: Section, mission_cls, mission_type: str) -> tuple:
+    if root.data.get("cameras") is None:
+        root.used.add("cameras")
+        return ()
+    if "frame" not in mission_cls.perception_packets:
+        raise root.error("cameras", f"mission.type {mission_type} does not use cameras (formation and dock do)")
+    from onboard.perception.camera_config import read_cameras
+    return read_cameras(root)
 
 
 def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
@@ -123,6 +135,7 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     rf = read_dataclass(root.section("rf"), RfConfig)
     if rf.allowed and not zenoh_installed():
         raise root.error("rf.allowed", "true needs eclipse-zenoh (the [rf] extra): pip install 'scarab[rf]'")
+    cameras = _cameras(root, mission_cls, mission_type)
     if output_mode not in mission_cls.output_modes:
         # GUIDED velocity targets need the autopilot's position estimate (GPS); these
         # missions run without one, on our own heading loop and open-loop speed.
@@ -133,7 +146,7 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     return BoatConfig(source_file=source, boat_id=boat_id, name=name, autopilot=autopilot,
                       output_mode=output_mode, control=control, mission_type=mission_type, mission=mission,
                       perception=perception, log=log, on_exit=on_exit, mission_end=mission_end,
-                      vision=vision, estimation=estimation, preflight=preflight, rf=rf)
+                      vision=vision, estimation=estimation, preflight=preflight, rf=rf, cameras=cameras)
 
 
 def load_config(path: str | Path) -> BoatConfig:

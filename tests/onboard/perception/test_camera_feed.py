@@ -55,6 +55,7 @@ def _run_feed(cfg, seconds: float):
     async def main():
         feed = CameraFeed(cfg.cameras, cfg.vision, lambda e, m=None, **f: events.append((e, m, f)),
                           lambda where, exc: events.append(("error", where, exc)))
+        feed.observe_autopilot_time(0)     # the clock is known before the first frame is read
         feed.start(asyncio.get_running_loop())
         taken, take_ms = [], []
         t0 = time.monotonic()

@@ -48,7 +48,9 @@ def add_sim_command(subparsers) -> None:
     sim = add_command(subparsers, "sim", _run_sim, help="run the simulator alone (water, autopilots)",
                       description="The simulator: hydrodynamics, wind, waves, current and one "
                       "emulated ArduPilot Rover autopilot per boat on UDP 127.0.0.1:14550+10*(i-1).",
-                      examples=[("scarab sim line --speed 1", "the simulator alone (hand-started boats / HIL)")])
+                      examples=[("scarab sim line --speed 1", "the simulator alone (hand-started boats / HIL)"),
+                                ("scarab sim line --serial /tmp/scarab-tty",
+                                 "each autopilot also on a pty, /tmp/scarab-tty/boat1, ...")])
     sim.add_argument("scenario", help="scenario name (e.g. line) or path to a scenario YAML")
     sim.add_argument("--speed", type=speed_factor, default=1.0,
                      help="'max' = lockstep with the boats, as fast as possible; a number = "
@@ -65,6 +67,14 @@ def add_sim_command(subparsers) -> None:
     sim.add_argument("--link-outage", action="append", default=[], metavar="BOAT:START_S:END_S",
                      type=link_outage, help="drop all MAVLink traffic of a boat's autopilot over a "
                      "window of scenario time (repeatable; for link-loss tests)")
+    sim.add_argument("--serial", default=None, metavar="DIR",
+                     help="also give each boat's autopilot a serial port: a pseudo-terminal at "
+                     "DIR/boat<id>, which a boat names as it would /dev/ttyACM0 "
+                     "(autopilot.url: serial:///.../DIR/boat1:115200)")
+    sim.add_argument("--serial-outage", action="append", default=[], metavar="BOAT:START_S:END_S",
+                     type=link_outage, help="unplug a boat's serial port (the device vanishes) over a "
+                     "window of scenario time; it comes back as a new pty behind the same path "
+                     "(repeatable; needs --serial)")
 
 
 def _run_sim(args: argparse.Namespace) -> int:

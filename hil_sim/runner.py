@@ -16,6 +16,7 @@ import math
 import select
 import time
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
 import numpy as np
@@ -35,6 +36,11 @@ from hil_sim.truth import VehicleTruth
 
 if TYPE_CHECKING:
     from hil_sim.camera.stream import CameraRig
+
+
+def serial_link_name(boat_id: int) -> str:
+    """The symlink of boat i's autopilot serial port in the --serial folder."""
+    return f"boat{boat_id}"
 
 
 @dataclass
@@ -84,7 +90,9 @@ class SimRunner:
     def __init__(self, scenario: Scenario, *, speed_factor: float | None, port_base: int = 14550,
                  log: RunLog | None = None, lockstep_timeout_s: float = 2.0,
                  wait_for_boats: bool = False, startup_timeout_s: float = 60.0,
-                 link_outages: dict[int, list[tuple[float, float]]] | None = None):
+                 link_outages: dict[int, list[tuple[float, float]]] | None = None,
+                 serial_dir: str | Path | None = None,
+                 serial_outages: dict[int, list[tuple[float, float]]] | None = None):
         self.scenario = scenario
         self.speed_factor = speed_factor
         self.lockstep = speed_factor is None
@@ -93,6 +101,11 @@ class SimRunner:
         self.wait_for_boats = wait_for_boats
         self.startup_timeout_s = startup_timeout_s
         self.link_outages = link_outages or {}
+        # each boat's autopilot also on a pty at serial_dir/boat<id> (hil_sim/autopilot/pty_port.py)
+        self.serial_dir = None if serial_dir is None else Path(serial_dir)
+        self.serial_outages = serial_outages or {}
+        if self.serial_outages and self.serial_dir is None:
+            raise ValueError("a serial outage needs the boats' serial ports (--serial DIR)")
         self.environment = Environment(environment_config_from_mapping(scenario.environment),
                                        seed=scenario.seed)
         self.sim_time_s = 0.0
@@ -170,7 +183,8 @@ class SimRunner:
             home_lat_deg=self.scenario.home_lat_deg, home_lon_deg=self.scenario.home_lon_deg,
             home_alt_m=self.scenario.home_alt_m, gps_enabled=spec.gps_enabled,
             # each boat's sensor noise is its own stream, reproducible from the run seed
-            seed=self.scenario.seed * 1000 + index)
+            seed=self.scenario.seed * 1000 + index,
+            serial_link=None if self.serial_dir is None else self.serial_dir / serial_link_name(spec.boat_id))
         channels = tuple(int(t.servo_channel) for t in model.thrusters)
         ranges = tuple(self._servo_range(autopilot, ch) for ch in channels)
         return SimBoat(spec=spec, vessel=vessel, autopilot=autopilot, servo_channels=channels,
@@ -208,6 +222,8 @@ class SimRunner:
         dt_s = self.scenario.physics_dt_s
         now_s = step * dt_s
         self._apply_link_outage(boat, now_s)
+        if self.serial_outages:
+            self._apply_serial_outage(boat, now_s)
         if read_link:
             boat.autopilot.handle_incoming(now_s)
         pwm_us = boat.autopilot.update(now_s, dt_s, self._autopilot_view(boat))
@@ -268,6 +284,18 @@ class SimRunner:
         if windows:
             down = any(start <= now_s < end for start, end in windows)
             boat.autopilot.set_link_down(down)
+
+    def _apply_serial_outage(self, boat: SimBoat, now_s: float) -> None:
+        windows = self.serial_outages.get(boat.boat_id)
+        if windows:
+            gone = any(start <= now_s < end for start, end in windows)
+            port = boat.autopilot.serial
+            if port.present == gone:
+                device = port.device_name
+                boat.autopilot.set_serial_present(not gone)
+                if self.log:
+                    self.log.event("serial_gone" if gone else "serial_back", now_s, boat=boat.boat_id,
+                                   device=device if gone else port.device_name)
 
     @property
     def _cameras_on(self) -> bool:

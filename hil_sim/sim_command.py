@@ -11,6 +11,14 @@ from hil_sim.progress import ProgressLine
 from hil_sim.scenario import ScenarioError, autopilot_port, load_scenario, with_fidelity
 
 
+def _windows(specs) -> dict[int, list[tuple[float, float]]]:
+    """[(boat, start_s, end_s), ...] -> {boat: [(start_s, end_s), ...]}."""
+    windows: dict[int, list[tuple[float, float]]] = {}
+    for boat, start, end in specs or []:
+        windows.setdefault(boat, []).append((start, end))
+    return windows
+
+
 def sim_command(args: argparse.Namespace) -> int:
     from hil_sim.runner import SimRunner
     from hil_sim.run_log import RunLog
@@ -20,15 +28,25 @@ def sim_command(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"scarab sim: {exc}", file=sys.stderr)
         return 2
-    outages: dict[int, list[tuple[float, float]]] = {}
-    for boat, start, end in getattr(args, "link_outage", None) or []:
-        outages.setdefault(boat, []).append((start, end))
+    outages = _windows(getattr(args, "link_outage", None))
+    serial_outages = _windows(getattr(args, "serial_outage", None))
+    serial_dir = getattr(args, "serial", None)
+    if serial_outages and serial_dir is None:
+        print("scarab sim: --serial-outage needs --serial DIR (the boats' serial ports)", file=sys.stderr)
+        return 2
+    if serial_dir is not None:
+        try:
+            Path(serial_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            print(f"scarab sim: cannot make the --serial folder {serial_dir} ({exc.strerror})", file=sys.stderr)
+            return 2
     out_dir = Path(args.out) if args.out else None
     log = RunLog(out_dir / "sim.jsonl") if out_dir else None
     progress = ProgressLine(enabled=not args.quiet)
     try:
         runner = SimRunner(scenario, speed_factor=args.speed, port_base=args.port_base, log=log,
-                           wait_for_boats=args.wait_for_boats, link_outages=outages)
+                           wait_for_boats=args.wait_for_boats, link_outages=outages,
+                           serial_dir=serial_dir, serial_outages=serial_outages)
     except OSError as exc:
         print(f"scarab sim: cannot open the autopilot ports ({exc}); is another simulator "
               f"running? try --port-base", file=sys.stderr)
@@ -44,9 +62,12 @@ def sim_command(args: argparse.Namespace) -> int:
 
     speed_text = "max (lockstep)" if args.speed is None else f"{args.speed:g}x real time"
     print(f"scarab sim: scenario {scenario.name}, seed {scenario.seed}, speed {speed_text}", flush=True)
-    for boat in scenario.boats:
+    for boat in runner.boats:
         print(f"boat {boat.boat_id} autopilot listening on udp 127.0.0.1:"
               f"{autopilot_port(args.port_base, boat.boat_id)}", flush=True)
+        if boat.autopilot.serial is not None:
+            port = boat.autopilot.serial
+            print(f"boat {boat.boat_id} autopilot on serial {port.link_path} ({port.device_name})", flush=True)
     if log:
         log.event("start", 0.0, scenario=scenario.name, source=scenario.source_path,
                   seed=scenario.seed, speed=args.speed, control_period_s=scenario.control_period_s,

@@ -61,7 +61,9 @@ class BoatProcess:
         self.inputs = BoundaryInputs(self.mission.steering_telemetry, self.period_ms)
         self.output = make_output(cfg.output_mode, cfg.control)
         self.conn = MavlinkConnection(cfg.autopilot.url, cfg.boat_id, COMPANION_COMPONENT_ID,
-                                      on_message=self._on_message, on_batch=self._on_batch)
+                                      on_message=self._on_message, on_batch=self._on_batch,
+                                      autopilot=(cfg.autopilot.system_id, cfg.autopilot.component_id),
+                                      emit=self.emit)
         self.client = AutopilotClient(cfg.autopilot, cfg.output_mode, self.conn, self.emit,
                                       steering_telemetry=self.mission.steering_telemetry,
                                       extra_streams_hz=dict(self.mission.extra_streams_hz))
@@ -105,6 +107,8 @@ class BoatProcess:
             if not self.client.is_from_autopilot(msg):
                 if msg.get_type() == "STATUSTEXT" and msg.get_srcSystem() == self.cfg.autopilot.system_id:
                     self.client.handle_statustext_any_component(msg)
+                elif msg.get_type() == "HEARTBEAT":
+                    self.client.handle_other_heartbeat(msg, self.conn.source_text())
                 return
             ap_ms = message_time_ms(msg)
             boat_ms = None
@@ -296,6 +300,7 @@ class BoatProcess:
             await asyncio.sleep(_SUPERVISE_PERIOD_S)
             try:
                 with self.conn.bundle():
+                    self.conn.supervise()
                     self.client.supervise()
             except Exception as exc:
                 self.error("link supervision", exc)

@@ -31,7 +31,8 @@ from typing import Any
 from onboard.boat_log import LogConfig
 from onboard.config_reader import ConfigError, Section, read_dataclass, read_yaml_file, show
 from onboard.control.config import ControlConfig
-from onboard.link.config import AutopilotConfig, default_autopilot_url, parse_udp_url
+from onboard.link.config import AutopilotConfig, default_autopilot_port, default_autopilot_url
+from onboard.link.endpoint import endpoint_port
 from onboard.mission.registry import mission_class, mission_types
 from onboard.perception.config import PerceptionConfig, default_perception_url
 
@@ -97,7 +98,8 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     mission_type = m.choice("type", mission_types(), "waypoints")
     mission_cls = mission_class(mission_type)
     mission = mission_cls.read_config(m, boat_id)
-    _, _, autopilot_port = parse_udp_url(autopilot.url)
+    # the perception stream sits beside the autopilot's port (a serial autopilot: the boat's default one)
+    autopilot_port = endpoint_port(autopilot.endpoint) or default_autopilot_port(boat_id)
     perception = read_dataclass(root.section("perception"), PerceptionConfig,
                                 defaults={"url": default_perception_url(autopilot_port)})
     log = read_dataclass(root.section("log"), LogConfig, defaults={"path": f"scarab-boat{boat_id}.jsonl"})

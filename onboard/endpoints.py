@@ -12,10 +12,15 @@ def split_host_port(url: str, schemes: tuple[str, ...], form: str) -> tuple[str,
     scheme, host, port_text = parts
     if not host:
         raise ValueError(f"expected a host in {form}")
+    return scheme, host, parse_port(port_text)
+
+
+def parse_port(text: str) -> int:
+    """'14550' -> 14550; ValueError naming what is wrong with it."""
     try:
-        port = int(port_text)
+        port = int(text)
     except ValueError:
-        raise ValueError(f"expected a port number, got {port_text!r}") from None
+        raise ValueError(f"expected a port number, got {text!r}") from None
     if not 1 <= port <= 65535:
         raise ValueError(f"expected a port in 1..65535, got {port}")
-    return scheme, host, port
+    return port

@@ -3,11 +3,16 @@ with pymavlink's encoder/parser on raw bytes, and the peer list. Prints nothing.
 
 The socket is bound to listen_host:listen_port; every address that sends a packet
 becomes a peer and receives all telemetry (like ArduPilot SITL's UDP server port
-answering its clients).
+answering its clients). With `serial_link` the autopilot also has a serial port,
+a pseudo-terminal behind that symlink (pty_port.py), which gets the same
+telemetry and whose input is one more MAVLink byte stream; `fileno()` is then an
+epoll descriptor over both, so a caller's select() still watches one descriptor
+per autopilot, whatever the pty does.
 """
 from __future__ import annotations
 
 import errno
+import select
 import socket
 import struct
 from pathlib import Path
@@ -17,6 +22,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from ..truth import VehicleTruth
 from .params import ParamTable, default_params_path
 from .protocol import AutopilotCore
+from .pty_port import PtyPort
 
 _MAX_DATAGRAM = 65535
 
@@ -27,7 +33,7 @@ class AutopilotEmulator:
     def __init__(self, boat_id: int = 1, listen_host: str = "127.0.0.1", listen_port: int = 14550,
                  params_file: str | Path | None = None, home_lat_deg: float = 0.0,
                  home_lon_deg: float = 0.0, home_alt_m: float = 0.0, gps_enabled: bool = True,
-                 seed: int = 0) -> None:
+                 seed: int = 0, serial_link: str | Path | None = None) -> None:
         if not isinstance(boat_id, int) or not 1 <= boat_id <= 255:
             raise ValueError(f"boat_id must be an integer 1..255 (it is the MAVLink system id), got {boat_id!r}")
         if not -90.0 <= home_lat_deg <= 90.0 or not -180.0 <= home_lon_deg <= 180.0:
@@ -64,10 +70,33 @@ class AutopilotEmulator:
         self.listen_address = self._sock.getsockname()
         self.now_s = 0.0
         self.pack_errors = 0
+        self.serial: PtyPort | None = None
+        self._poll: select.epoll | None = None
+        if serial_link is not None:
+            try:
+                self.serial = PtyPort(serial_link, boat_id)
+            except OSError:
+                self._sock.close()
+                raise
+            self._poll = select.epoll()
+            self._poll.register(self._sock.fileno(), select.EPOLLIN)
+            self._poll.register(self.serial.master, select.EPOLLIN)
 
     # --- runner API
     def fileno(self) -> int:
-        return self._sock.fileno()
+        return self._sock.fileno() if self._poll is None else self._poll.fileno()
+
+    def set_serial_present(self, present: bool) -> None:
+        """Plug the serial port in or pull it out (a new pty each time it returns)."""
+        port = self.serial
+        if port is None or port.present == present:
+            return
+        if present:
+            port.appear()
+            self._poll.register(port.master, select.EPOLLIN)
+        else:
+            self._poll.unregister(port.master)
+            port.vanish()
 
     def handle_incoming(self, now_s: float) -> int:
         """Drain the socket without blocking and process every message; returns the
@@ -99,8 +128,26 @@ class AutopilotEmulator:
                 msgs = []
             for msg in msgs:
                 self.core.handle_message(msg, self.now_s)
+        if self.serial is not None:
+            count += self._read_serial()
         self._send(self.core.take_outbox())
         return count
+
+    def _read_serial(self) -> int:
+        reads = 0
+        while True:
+            data = self.serial.read()
+            if data is None:
+                return reads
+            reads += 1
+            if self._link_down:
+                continue
+            try:
+                msgs = self.serial.parser.parse_buffer(data) or []
+            except mav.MAVError:
+                msgs = []
+            for msg in msgs:
+                self.core.handle_message(msg, self.now_s)
 
     def update(self, now_s: float, dt_s: float, truth: VehicleTruth) -> list[int]:
         self.now_s = max(self.now_s, now_s)
@@ -136,6 +183,9 @@ class AutopilotEmulator:
 
     def close(self) -> None:
         self._sock.close()
+        if self.serial is not None:
+            self.serial.close()
+            self._poll.close()
 
     def __enter__(self) -> "AutopilotEmulator":
         return self
@@ -150,7 +200,8 @@ class AutopilotEmulator:
     MAX_DATAGRAM_BYTES = 1400
 
     def _send(self, msgs: list) -> None:
-        if self._link_down or not self.peers or not msgs:
+        serial = self.serial if self.serial is not None and self.serial.present else None
+        if self._link_down or not (self.peers or serial) or not msgs:
             return
         datagrams: list[bytes] = []
         current = bytearray()
@@ -172,3 +223,5 @@ class AutopilotEmulator:
                     self._sock.sendto(datagram, peer)
                 except OSError:
                     pass   # a full buffer or vanished peer drops the datagram, like UDP does
+            if serial is not None:
+                serial.write(datagram)

@@ -150,6 +150,7 @@ class AutopilotClient:
         self._last_heartbeat_sent_wall = float("-inf")
         self._statustexts: deque[tuple[float, int, str]] = deque(maxlen=20)
         self._pending: dict[int, float] = {}
+        self._other_autopilots: set[int] = set()
 
     # ------------------------------------------------------------------ state
     @property
@@ -187,6 +188,18 @@ class AutopilotClient:
             self._on_ack(msg)
         elif kind == "STATUSTEXT":
             self._on_statustext(msg, now)
+
+    def handle_other_heartbeat(self, msg, source: str) -> None:
+        """A HEARTBEAT from another system: another vehicle's autopilot on this link
+        (a wrong SYSID_THISMAV or autopilot.system_id) is said once per system."""
+        system = msg.get_srcSystem()
+        if (system == self.ap.system_id or system in self._other_autopilots
+                or msg.autopilot == mavlink2.MAV_AUTOPILOT_INVALID):
+            return
+        self._other_autopilots.add(system)
+        self.emit("other_autopilot", f"heard system {system} at {source}; this boat's autopilot is "
+                  f"system {self.ap.system_id} (autopilot.system_id; SYSID_THISMAV on the autopilot)",
+                  system_id=system, source=source, expected_system_id=self.ap.system_id)
 
     def handle_statustext_any_component(self, msg) -> None:
         """STATUSTEXT from other components of the autopilot's system (e.g. a GPS)."""
@@ -328,10 +341,10 @@ class AutopilotClient:
                 self._waiting_notices += 1
                 self._last_notice_wall = now
                 waited = now - self.started_wall
-                refused = "; nothing listens there: ICMP port unreachable" if self.conn.refused else ""
+                hint = self.conn.silence_hint()
                 self.emit("no_heartbeat", f"no heartbeat from autopilot at {self.ap.url} yet "
-                          f"(waited {waited:.0f} s{refused}); still trying", waited_s=round(waited, 1),
-                          port_unreachable=bool(self.conn.refused))
+                          f"(waited {waited:.0f} s{'; ' + hint if hint else ''}); still trying",
+                          waited_s=round(waited, 1), port_unreachable=bool(self.conn.refused))
         elif self.link == "up":
             silence = self.silence_s(now)
             if silence is not None and silence > timeout:

@@ -5,32 +5,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from onboard.config_reader import FieldError, setting
-from onboard.endpoints import split_host_port
+from onboard.link.endpoint import Endpoint, parse_endpoint
 
 # Default autopilot port of boat i: 14550 + 10*(i-1) (DESIGN.md "Default ports").
 AUTOPILOT_PORT_BASE = 14550
 AUTOPILOT_PORT_STRIDE = 10
 
 
+def default_autopilot_port(boat_id: int) -> int:
+    return AUTOPILOT_PORT_BASE + AUTOPILOT_PORT_STRIDE * (boat_id - 1)
+
+
 def default_autopilot_url(boat_id: int) -> str:
-    return f"udpout:127.0.0.1:{AUTOPILOT_PORT_BASE + AUTOPILOT_PORT_STRIDE * (boat_id - 1)}"
-
-
-def parse_udp_url(url: str) -> tuple[str, str, int]:
-    """'udpout:127.0.0.1:14550' -> ('udpout', '127.0.0.1', 14550). Raises ValueError with the reason."""
-    try:
-        scheme, host, port = split_host_port(url, ("udpout", "udpin", "udp"), "udpout:HOST:PORT or udpin:HOST:PORT")
-    except ValueError as exc:
-        if url.split(":")[0] in ("udpout", "udpin", "udp"):
-            raise
-        raise ValueError(f"{exc} (for a serial autopilot run mavlink-router and point this at its UDP "
-                         "endpoint)") from None
-    return ("udpin" if scheme == "udp" else scheme), host, port
+    return f"udpout:127.0.0.1:{default_autopilot_port(boat_id)}"
 
 
 @dataclass(frozen=True, slots=True)
 class AutopilotConfig:
-    # udpout:HOST:PORT (we send first) or udpin:HOST:PORT (we listen); default from the boat id
+    # a connection string (onboard/link/endpoint.py); default udpout to the boat's port
     url: str = setting()
     system_id: int = setting(ge=1, le=255)     # the autopilot's MAVLink system id (= boat id)
     component_id: int = setting(1, ge=0, le=255)   # 1 = MAV_COMP_ID_AUTOPILOT1
@@ -44,9 +36,13 @@ class AutopilotConfig:
 
     def __post_init__(self):
         try:
-            parse_udp_url(self.url)
+            parse_endpoint(self.url)
         except ValueError as exc:
-            raise FieldError("url", f"{exc}, got {self.url!r}") from None
+            raise FieldError("url", f"{exc} (got {self.url!r})") from None
         if self.retry_max_s < self.retry_initial_s:
             raise FieldError("retry_max_s", f"expected a number >= {self.retry_initial_s:g}, "
                              f"got {self.retry_max_s:g}")
+
+    @property
+    def endpoint(self) -> Endpoint:
+        return parse_endpoint(self.url)

@@ -1,103 +1,106 @@
-"""MAVLink 2 over UDP that never blocks the event loop.
+"""MAVLink 2 to the autopilot that never blocks the event loop.
 
-One non-blocking UDP socket; `loop.add_reader` calls `_on_readable` whenever
-datagrams wait, which drains them all, parses them with pymavlink's MAVLink
-parser and hands every message to the subscriber. There is no
-`recv_match(blocking=True)` anywhere: nothing in the boat process waits on the
-socket.
+The transport (onboard/link/udp_transport.py, tcp_transport.py,
+serial_transport.py, chosen by the connection string, onboard/link/endpoint.py)
+calls `_on_readable` whenever bytes wait; it drains them all, parses them with
+pymavlink's MAVLink parser and hands every message to the subscriber. There is
+no `recv_match(blocking=True)` anywhere: nothing in the boat process waits on
+the link. Everything received passes `_receive`, everything sent passes
+`_transmit`: one place each way.
 
-URLs (pymavlink's spelling):
-  udpout:HOST:PORT  we send to HOST:PORT first and take replies on our own
-                    ephemeral port (the autopilot emulator and mavlink-router's
-                    UDP server endpoints answer whoever talks to them);
-  udpin:HOST:PORT   we bind HOST:PORT and reply to whoever sent us the last packet
-                    (a telemetry radio bridge or mavlink-router client endpoint).
+A UDP datagram holds whole packets and is parsed on its own; TCP and serial are
+byte streams, parsed on from one read to the next.
 """
 from __future__ import annotations
 
 import asyncio
-import errno
-import socket
 from contextlib import contextmanager
 from typing import Callable, Iterator
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from onboard.link.config import parse_udp_url
+from onboard.link.endpoint import SerialEndpoint, TcpEndpoint, UdpEndpoint, parse_endpoint
+from onboard.link.serial_transport import SerialTransport
+from onboard.link.tcp_transport import TcpTransport
+from onboard.link.transport import LinkOpenError
+from onboard.link.udp_transport import UdpTransport
 
-# Bundled messages are packed into datagrams of at most this size (below the
-# 1472-byte UDP payload of a 1500-byte Ethernet MTU: no IP fragmentation).
-_MAX_BUNDLE_BYTES = 1400
+__all__ = ["LinkOpenError", "MavlinkConnection"]
 
-# Read at most this many datagrams per wake-up so a flood cannot starve the
-# other tasks (link supervision, log flushing); the reader fires again at once.
-_MAX_DATAGRAMS_PER_WAKEUP = 2000
+# Read at most this many datagrams (or stream chunks) per wake-up so a flood cannot
+# starve the other tasks (link supervision, log flushing); the reader fires again at once.
+_MAX_READS_PER_WAKEUP = 2000
 
 
-class LinkOpenError(Exception):
-    """The socket could not be set up (bad host, port in use); one-line message."""
+def _make_transport(url: str, emit: Callable[..., None]):
+    endpoint = parse_endpoint(url)
+    if isinstance(endpoint, UdpEndpoint):
+        return UdpTransport(endpoint, emit)
+    if isinstance(endpoint, TcpEndpoint):
+        return TcpTransport(endpoint, emit)
+    if isinstance(endpoint, SerialEndpoint):
+        return SerialTransport(endpoint, emit)
+    raise TypeError(f"not an endpoint: {endpoint!r}")
+
+
+def _no_events(event: str, message: str | None = None, **fields) -> None:
+    pass
 
 
 class MavlinkConnection:
+    """`autopilot` is the (system id, component id) whose messages tell a `udpin`
+    link where to answer; `emit(event, message, **fields)` gets the transport's
+    events (a serial device gone and back, a TCP connection lost)."""
+
     def __init__(self, url: str, source_system: int, source_component: int,
                  on_message: Callable[[object], None],
-                 on_batch: Callable[[], None] | None = None):
+                 on_batch: Callable[[], None] | None = None, *,
+                 autopilot: tuple[int, int] | None = None,
+                 emit: Callable[..., None] = _no_events):
         self.url = url
-        self.scheme, self.host, self.port = parse_udp_url(url)
+        self.transport = _make_transport(url, emit)
         self.on_message = on_message
         self.on_batch = on_batch
+        self.autopilot = autopilot
         # pymavlink's MAVLink object is the codec; we are its "file" (write()).
         self.mav = mavlink2.MAVLink(self, srcSystem=source_system, srcComponent=source_component)
         self.mav.robust_parsing = True      # bad bytes become BAD_DATA, never an exception
-        self.sock: socket.socket | None = None
-        self.peer: tuple[str, int] | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
+        self.source = None                  # where the message being dispatched came from
         self.rx_messages = 0
         self.rx_bad = 0
         self.tx_messages = 0
-        self.tx_errors = 0
-        self.refused = 0            # ICMP port unreachable: nothing listens at the autopilot address
         self._bundle: list[bytes] | None = None
-        self._connected = False
+
+    @property
+    def refused(self) -> int:
+        """ICMP port unreachable / connection refused: nothing listens at the autopilot address."""
+        return self.transport.refused
+
+    @property
+    def tx_errors(self) -> int:
+        return self.transport.tx_errors
+
+    def source_text(self, source=None) -> str:
+        """Where a message came from, for people: '127.0.0.1:5760', '/dev/ttyACM0'."""
+        source = self.source if source is None else source
+        if isinstance(source, tuple):
+            return f"{source[0]}:{source[1]}"
+        return str(source)
+
+    def silence_hint(self) -> str:
+        """Why nothing may be heard ('' when the transport knows of no reason)."""
+        return self.transport.silence_hint()
 
     # -- lifecycle
     def open(self, loop: asyncio.AbstractEventLoop) -> None:
-        try:
-            infos = socket.getaddrinfo(self.host, self.port, socket.AF_INET, socket.SOCK_DGRAM)
-        except socket.gaierror as exc:
-            raise LinkOpenError(f"cannot resolve autopilot host {self.host!r} in {self.url} ({exc.strerror})") from None
-        address = infos[0][4]
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.setblocking(False)
-        try:
-            if self.scheme == "udpin":
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-                sock.bind(address)
-            else:
-                self.peer = address
-        except OSError as exc:
-            sock.close()
-            raise LinkOpenError(f"cannot listen on {self.url} ({exc.strerror})") from None
-        if self.scheme == "udpout":
-            # A connected UDP socket hears the kernel's ICMP "port unreachable"
-            # (ECONNREFUSED), which tells the crew nothing listens there; it also
-            # ignores datagrams from anyone but the autopilot. If the network is
-            # not up yet (boot), stay unconnected and keep sending anyway.
-            try:
-                sock.connect(address)
-                self._connected = True
-            except OSError:
-                self._connected = False
-        self.sock = sock
-        self._loop = loop
-        loop.add_reader(sock.fileno(), self._on_readable)
+        self.transport.open(loop, self._on_readable)
 
     def close(self) -> None:
-        if self.sock is not None:
-            if self._loop is not None:
-                self._loop.remove_reader(self.sock.fileno())
-            self.sock.close()
-            self.sock = None
+        self.transport.close()
+
+    def supervise(self) -> None:
+        """Every ~0.2 s of wall time: a serial device checks its path still names it."""
+        self.transport.supervise()
 
     # -- sending
     @contextmanager
@@ -128,36 +131,26 @@ class MavlinkConnection:
             self._send_parts(parts)
 
     def _send_parts(self, parts: list[bytes]) -> None:
+        limit = self.transport.max_write_bytes
         chunk = b""
         for part in parts:
-            if chunk and len(chunk) + len(part) > _MAX_BUNDLE_BYTES:
-                self._sendto(chunk)
+            if chunk and len(chunk) + len(part) > limit:
+                self._transmit(chunk)
                 chunk = b""
             chunk += part
         if chunk:
-            self._sendto(chunk)
+            self._transmit(chunk)
 
     def write(self, buf: bytes) -> None:
-        """Called by pymavlink's MAVLink.send(); never blocks (UDP, non-blocking)."""
+        """Called by pymavlink's MAVLink.send(); never blocks."""
         if self._bundle is not None:
             self._bundle.append(bytes(buf))
             return
-        self._sendto(buf)
+        self._transmit(bytes(buf))
 
-    def _sendto(self, buf: bytes) -> None:
-        if self.sock is None or self.peer is None:
-            return
-        try:
-            if self._connected:
-                self.sock.send(buf)
-            else:
-                self.sock.sendto(buf, self.peer)
-        except BlockingIOError:
-            self.tx_errors += 1     # socket buffer full: drop, the next tick sends again
-        except ConnectionRefusedError:
-            self.refused += 1
-        except OSError:
-            self.tx_errors += 1     # e.g. network down on a real boat; supervision reports it
+    def _transmit(self, data: bytes) -> None:
+        """Every byte to the autopilot leaves here."""
+        self.transport.write(data)
 
     def send(self, msg) -> None:
         self.mav.send(msg)
@@ -178,37 +171,29 @@ class MavlinkConnection:
     def _on_readable(self) -> None:
         # Whatever the handlers send in answer to this batch leaves as one bundle.
         with self.bundle():
-            self._drain()
-
-    def _drain(self) -> None:
-        sock = self.sock
-        if sock is None:
-            return
-        got_any = False
-        for _ in range(_MAX_DATAGRAMS_PER_WAKEUP):
-            try:
-                data, sender = sock.recvfrom(65535)
-            except (BlockingIOError, InterruptedError):
-                break
-            except ConnectionRefusedError:
-                # Linux reports an earlier ICMP "port unreachable" on the next recv.
-                self.refused += 1
-                continue
-            except OSError as exc:
-                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK):
+            got_any = False
+            for _ in range(_MAX_READS_PER_WAKEUP):
+                chunk = self.transport.read()
+                if chunk is None:
                     break
-                self.tx_errors += 1
-                break
-            if self.scheme == "udpin":
-                self.peer = sender
+                got_any = self._receive(*chunk) or got_any
+            if got_any and self.on_batch is not None:
+                self.on_batch()
+
+    def _receive(self, data: bytes, source) -> bool:
+        """Every byte from the autopilot arrives here. True if it completed a message."""
+        if self.transport.datagrams:
             self._start_datagram()
-            messages = self.mav.parse_buffer(data) or []
-            for msg in messages:
-                if msg.get_type() == "BAD_DATA":
-                    self.rx_bad += 1
-                    continue
-                self.rx_messages += 1
-                got_any = True
-                self.on_message(msg)
-        if got_any and self.on_batch is not None:
-            self.on_batch()
+        messages = self.mav.parse_buffer(data) or []
+        got_any = False
+        for msg in messages:
+            if msg.get_type() == "BAD_DATA":
+                self.rx_bad += 1
+                continue
+            self.rx_messages += 1
+            got_any = True
+            if self.autopilot is not None and (msg.get_srcSystem(), msg.get_srcComponent()) == self.autopilot:
+                self.transport.heard_autopilot(source)
+            self.source = source
+            self.on_message(msg)
+        return got_any

@@ -129,10 +129,12 @@ def start_sim(port: int, *args: str, scenario: str = "line") -> Proc:
                  "--port-base", str(port), *args])
 
 
-def run_in_lockstep(config: Path, port: int, duration_s: float, log: Path, scenario: str = "line") -> list[dict]:
+def run_in_lockstep(config: Path, port: int, duration_s: float, log: Path, scenario: str = "line",
+                    sim_args: tuple[str, ...] = ()) -> list[dict]:
     """The boat process against `scarab sim` at --speed max for duration_s of sim
-    time; both must stop cleanly. Returns the boat's log records."""
-    sim = start_sim(port, "--speed", "max", "--duration", f"{duration_s:g}", scenario=scenario)
+    time (more `scarab sim` options in sim_args); both must stop cleanly. Returns the
+    boat's log records."""
+    sim = start_sim(port, "--speed", "max", "--duration", f"{duration_s:g}", *sim_args, scenario=scenario)
     boat = start_boat(config)
     try:
         sim.p.wait(timeout=90)

@@ -117,8 +117,8 @@ def test_feedforward_must_increase_and_limits_must_be_ordered():
 
 
 def test_bad_url():
-    msg = _error(_with("autopilot.url", "tcp:127.0.0.1:5760"))
-    assert "autopilot.url" in msg and "udpout:HOST:PORT" in msg
+    msg = _error(_with("autopilot.url", "http://127.0.0.1:5760"))
+    assert "autopilot.url" in msg and "udpout:HOST:PORT" in msg and "serial:///dev/DEVICE:BAUD" in msg
     msg = _error(_with("autopilot.url", "udpout:127.0.0.1:99999"))
     assert "autopilot.url" in msg and "1..65535" in msg
 

@@ -157,3 +157,19 @@ def test_streams_the_tick_reads_come_fast_and_the_rest_at_the_monitor_rate(tmp_p
     assert asked == {30: 50_000, 32: 50_000,                    # ATTITUDE, LOCAL_POSITION_NED
                      33: 500_000, 27: 500_000, 36: 500_000,     # GLOBAL_POSITION_INT, RAW_IMU, SERVO_OUTPUT_RAW
                      2: 1_000_000, 1: 1_000_000}                # SYSTEM_TIME, SYS_STATUS
+
+
+def test_a_heartbeat_from_another_autopilot_is_reported_once_with_where_it_came_from(tmp_path):
+    port = free_udp_port()
+    peer = start_peer(port, "--sysid", "3")
+    boat = start_boat(write_config(tmp_path, port))
+    try:
+        line = boat.wait_for("heard system 3", 8)
+        boat.wait_for("no heartbeat from autopilot", 8)       # system 1 is still not there
+    finally:
+        rc = boat.stop(signal.SIGINT)
+        peer.stop()
+    assert rc == 0
+    assert f"heard system 3 at 127.0.0.1:{port}; this boat's autopilot is system 1" in line
+    assert sum("heard system 3" in text for text in boat.lines) == 1
+    assert _events(read_log(tmp_path / "boat.jsonl"), "other_autopilot")[0]["system_id"] == 3

@@ -31,6 +31,7 @@ from onboard.clock import AutopilotClock, BoundaryInputs, ControlTicker
 from onboard.config import BoatConfig, ConfigError, load_config
 from onboard.control.output import make_output, tick_command
 from onboard.link.autopilot_client import AutopilotClient
+from onboard.link.external_nav import ExternalNavSender
 from onboard.link.mavlink_connection import LinkOpenError, MavlinkConnection
 from onboard.link.telemetry import TelemetryState, message_time_ms
 from onboard.mission.registry import mission_class
@@ -67,6 +68,10 @@ class BoatProcess:
         self.client = AutopilotClient(cfg.autopilot, cfg.output_mode, self.conn, self.emit,
                                       steering_telemetry=self.mission.steering_telemetry,
                                       extra_streams_hz=dict(self.mission.extra_streams_hz))
+        self.external_nav = None
+        if cfg.autopilot.external_nav:
+            self.external_nav = ExternalNavSender(self.conn.send, cfg.autopilot.system_id,
+                                                  cfg.autopilot.ekf_origin_deg)
         self.last_tick_ms: int | None = None
         self.ticks = 0
         self._last_error_print = float("-inf")
@@ -231,6 +236,14 @@ class BoatProcess:
             # One datagram per tick (the reader's bundle, or the settle timer's).
             self.client.send_command(cmd, self.latest_ap_ms or 0)
             self.client.after_tick(now_s)
+        except Exception as exc:
+            self.error("sending command", exc)
+        if self.external_nav is not None:
+            try:
+                self.external_nav.tick(now_s, self.mission.own_pose_estimate(now_s), self.clock.offset_ms)
+            except Exception as exc:
+                self.error("sending the pose (external_nav)", exc)
+        try:
             # Out now, not when the reader's bundle closes: the tick's log line is
             # then written while the simulator (or the autopilot) already has it.
             self.conn.flush_bundle()
@@ -245,6 +258,8 @@ class BoatProcess:
                  "name": cfg.name, "config": cfg.source_file, "output_mode": cfg.output_mode,
                  "autopilot_url": cfg.autopilot.url, "period_s": cfg.control.period_s,
                  "mission_type": cfg.mission_type, "log_schema": LOG_SCHEMA}
+        if self.external_nav is not None:
+            start["external_nav"] = True
         start.update(self.mission.start_fields())
         self.log.write(start)
         self.log.flush()
@@ -319,6 +334,8 @@ class BoatProcess:
         except Exception as exc:
             self.error("shutdown", exc)
         extra = {} if self.perception is None else self.perception.stats()
+        if self.external_nav is not None:
+            extra.update(self.external_nav.stats())
         try:
             extra.update(self.mission.stats())
         except Exception as exc:

@@ -112,6 +112,9 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
         raise root.error("output_mode", f"mission.type {mission_type} needs output_mode "
                          f"{' or '.join(mission_cls.output_modes)} (GUIDED needs the autopilot's position "
                          f"estimate, which a boat without GPS does not have), got {output_mode!r}")
+    if autopilot.external_nav and not mission_cls.has_own_pose:
+        raise root.error_at("autopilot.external_nav", f"mission.type {mission_type} has no position "
+                            "estimate of its own to send the autopilot (the dock mission has one)")
     root.finish()
     return BoatConfig(source_file=source, boat_id=boat_id, name=name, autopilot=autopilot,
                       output_mode=output_mode, control=control, mission_type=mission_type, mission=mission,

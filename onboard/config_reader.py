@@ -14,6 +14,7 @@ them from a `Section`. The field's type says how its value is read:
     tuple[tuple[float, float], ...]  a list of pairs (metadata what="...", min_items)
     a dataclass                   a sub-section, read the same way
     dict                          a mapping, its values as they are
+    X | None = setting(None)      optional: None when left out, else read as X
 
 A field without a default is required. Unknown keys are errors with a
 suggestion, so a typo never falls back to a default. Checks that involve
@@ -233,6 +234,9 @@ def _strip_optional(tp):
 def _read_field(s: Section, fl: dataclasses.Field, tp, default: Any) -> Any:
     m = fl.metadata
     key = fl.name
+    if default is None and not s.has(key):
+        s.used.add(key)             # an optional field (`X | None = setting(None)`) left out
+        return None
     tp = _strip_optional(tp)
     if dataclasses.is_dataclass(tp):
         if key in s.data:

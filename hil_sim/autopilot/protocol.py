@@ -229,6 +229,22 @@ class AutopilotCore:
         else:
             v.guided_set_turn_rate_and_speed(msg.body_yaw_rate, target_speed)
 
+    # --- ExternalNav and the EKF origin
+    def _on_vision_position_estimate(self, msg) -> None:
+        self.vehicle.handle_vision_position_estimate(int(msg.usec), float(msg.x), float(msg.y),
+                                                     list(msg.covariance), self.now_s)
+
+    def _on_set_gps_global_origin(self, msg) -> None:
+        # GCS_MAVLINK::handle_set_gps_global_origin: a bad location is dropped silently
+        if not (abs(msg.latitude) <= 900_000_000 and abs(msg.longitude) <= 1_800_000_000):
+            return
+        if self.vehicle.set_origin():
+            self.home_lat_deg = msg.latitude * 1e-7
+            self.home_lon_deg = msg.longitude * 1e-7
+            self.home_alt_m = msg.altitude * 1e-3
+            self.outbox.append(mav.MAVLink_gps_global_origin_message(
+                int(msg.latitude), int(msg.longitude), int(msg.altitude), self._time_usec()))
+
     # --- commands
     def _on_command_long(self, msg) -> None:
         p = [msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7]
@@ -384,7 +400,7 @@ class AutopilotCore:
         self.now_s = max(self.now_s, now_s)
         if self.vehicle.est is None and truth is not None:
             # telemetry before the first autopilot loop: sample the sensors once
-            self.vehicle.est = self.vehicle.sensors.update(truth, now_s, self.params)
+            self.vehicle.sample_estimate(truth, now_s)
         out = self.take_outbox()
         for msg_id in self.streams.due(now_s):
             m = self._build(msg_id)
@@ -469,7 +485,7 @@ class AutopilotCore:
                                               0, 0, 0, 0, 0, 0)
 
     def _system_time(self):
-        have_time = self.vehicle.origin_set   # UTC comes from the GPS
+        have_time = self.vehicle.utc_known   # UTC comes from the GPS
         unix_us = GPS_EPOCH_AT_BOOT_US + self._time_usec() if have_time else 0
         return mav.MAVLink_system_time_message(unix_us, self._time_boot_ms())
 
@@ -522,7 +538,7 @@ class AutopilotCore:
 
     def _local_position_ned(self):
         e = self._est()
-        if not self.vehicle.origin_set or e is None or not e.has_position:
+        if e is None or not e.has_position or not (self.vehicle.origin_set or e.position_from_extnav):
             return None   # ArduPilot skips LOCAL_POSITION_NED without a relative position
         return mav.MAVLink_local_position_ned_message(self._time_boot_ms(), e.north_m, e.east_m, 0.0,
                                                       e.vel_north_mps, e.vel_east_mps, 0.0)

@@ -52,6 +52,7 @@ class Estimate:
     vel_north_mps: float | None  # None: no velocity estimate
     vel_east_mps: float | None
     gps_fix: GpsFix | None      # latest GPS fix (None: no GPS)
+    position_from_extnav: bool = False   # the position is ExternalNav's (no EKF origin needed)
 
     @property
     def has_position(self) -> bool:

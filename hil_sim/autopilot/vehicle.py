@@ -15,11 +15,12 @@ Simplifications are listed in docs/autopilot-emulator.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import IntEnum
 
 from ..truth import VehicleTruth
 from .control import AttitudeControl, wrap_pi
+from .external_nav import ExternalNav, extnav_selected
 from .mixer import Motors, motors_pre_arm_message
 from .params import ParamTable
 from .rc import RcInput
@@ -45,6 +46,7 @@ ARMING_CHECK_ALL = 1 << 0
 ARMING_CHECK_GPS = 1 << 3
 ARMING_CHECK_PARAMETERS = 1 << 5
 ARMING_CHECK_RC = 1 << 6
+ARMING_CHECK_VISION = 1 << 18
 RC_CALIB_MIN_LIMIT_PWM = 1300
 RC_CALIB_MAX_LIMIT_PWM = 1700
 
@@ -159,6 +161,7 @@ class Vehicle:
     nav: Nav = field(default_factory=Nav)
     origin_set: bool = False
     home_set: bool = False
+    utc_known: bool = False           # the GPS gave the time (SYSTEM_TIME's UTC)
     gcs_last_seen_s: float | None = None
     now_s: float = 0.0
     dt_s: float = 0.02
@@ -170,6 +173,7 @@ class Vehicle:
 
     def __post_init__(self) -> None:
         self.sensors = Sensors(self.seed)
+        self.external_nav = ExternalNav()
         initial = self.params.get_int("INITIAL_MODE")
         try:
             m = ModeNumber(initial)
@@ -185,8 +189,48 @@ class Vehicle:
         return self.params.get_int("FRAME_CLASS") == 2
 
     def position_ok(self) -> bool:
-        """Rover::ekf_position_ok(): origin known and a horizontal position estimate."""
-        return self.origin_set and self.est is not None and self.est.has_position and not self.failsafe.ekf
+        """Rover::ekf_position_ok() and no EKF failsafe: a horizontal position estimate.
+        GPS gives it only with the EKF origin it sets; ExternalNav needs no origin."""
+        e = self.est
+        return (e is not None and e.has_position and (self.origin_set or e.position_from_extnav)
+                and not self.failsafe.ekf)
+
+    def location_ok(self) -> bool:
+        """A position that is also a location (AHRS get_location: needs the EKF
+        origin), which loiter points, RTL and GUIDED position targets are."""
+        return self.origin_set and self.position_ok()
+
+    def sample_estimate(self, truth: VehicleTruth, now_s: float) -> None:
+        """The AHRS/EKF output now: the sensors' estimate, its position from
+        ExternalNav when EK3_SRC1_POSXY selects it (external_nav.py)."""
+        est = self.sensors.update(truth, now_s, self.params)
+        if extnav_selected(self.params):
+            self.external_nav.update(now_s)
+            self._flush_extnav_texts()
+            pos = self.external_nav.position(now_s, truth.vel_north_mps, truth.vel_east_mps)
+            if pos is None:
+                est = replace(est, north_m=None, east_m=None, vel_north_mps=None, vel_east_mps=None)
+            else:
+                est = replace(est, north_m=pos[0], east_m=pos[1], vel_north_mps=truth.vel_north_mps,
+                              vel_east_mps=truth.vel_east_mps, position_from_extnav=True)
+        self.est = est
+
+    def handle_vision_position_estimate(self, usec: int, x: float, y: float, covariance, now_s: float) -> None:
+        self.external_nav.handle_vision_position_estimate(usec, x, y, covariance, now_s, self.params)
+        self._flush_extnav_texts()
+
+    def _flush_extnav_texts(self) -> None:
+        for text in self.external_nav.texts:
+            self.send_text(SEV_INFO, text)
+        self.external_nav.texts.clear()
+
+    def set_origin(self) -> bool:
+        """SET_GPS_GLOBAL_ORIGIN (GCS_MAVLINK::set_ekf_origin): only while none is set."""
+        if self.origin_set:
+            return False
+        self.origin_set = True
+        self.home_set = True
+        return True
 
     def speed_default(self, rtl: bool = False) -> float:
         """Mode::get_speed_default(): RTL_SPEED (RTL only) else WP_SPEED."""
@@ -304,6 +348,11 @@ class Vehicle:
             elif not self.position_ok():
                 self._fail("Need Position Estimate")
                 ok = False
+        # visodom_checks (AP_Arming): a VISO driver that has heard nothing for 300 ms
+        if (self._check_enabled(checks, ARMING_CHECK_VISION) and self.params.get_int("VISO_TYPE") != 0
+                and not self.external_nav.healthy(self.now_s)):
+            self._fail("VisOdom: not healthy")
+            ok = False
         # motor_checks
         motor_msg = motors_pre_arm_message(self.params)
         if motor_msg is not None:
@@ -341,7 +390,9 @@ class Vehicle:
     def update(self, now_s: float, dt_s: float, truth: VehicleTruth) -> list[int]:
         self.now_s = now_s
         self.dt_s = dt_s
-        self.est = self.sensors.update(truth, now_s, self.params)
+        self.sample_estimate(truth, now_s)
+        if self.est.gps_fix is not None:
+            self.utc_known = True
         if not self.origin_set and self.est.gps_fix is not None:
             # EKF origin and home at the configured home point (see docs)
             self.origin_set = True
@@ -541,7 +592,7 @@ class Vehicle:
 
     # --- loiter (ModeLoiter), used by LOITER, by GUIDED on boats and after RTL
     def _loiter_enter(self) -> bool:
-        if not self.position_ok():
+        if not self.location_ok():
             return False
         e = self.est
         speed = e.ground_speed()
@@ -557,7 +608,7 @@ class Vehicle:
     def _loiter_update(self) -> None:
         lo = self.loiter
         e = self.est
-        if not self.position_ok():
+        if not self.location_ok():
             self.stop_vehicle()
             return
         dn, de = lo.dest_north_m - e.north_m, lo.dest_east_m - e.east_m
@@ -612,7 +663,7 @@ class Vehicle:
         elif m == ModeNumber.LOITER:
             self._loiter_update()
         elif m == ModeNumber.RTL:
-            if not self.position_ok():
+            if not self.location_ok():
                 self.stop_vehicle()
             elif self._navigate(self.speed_default(rtl=True)):
                 if self.is_boat():
@@ -644,7 +695,7 @@ class Vehicle:
     def _guided_update(self) -> None:
         g = self.guided
         if g.sub == GuidedSub.WP:
-            if not self.position_ok():
+            if not self.location_ok():
                 self.stop_vehicle()
             elif self._navigate(self.speed_default()):
                 self._boat_hold_position_or_stop()

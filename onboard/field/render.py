@@ -46,12 +46,23 @@ def name_in_4_7(name: str, value: float) -> tuple[str, float]:
     if m:
         return f"MAV{int(m.group(1)) + 1}_{m.group(2)}", value
     if name == "ARMING_CHECK":
-        # 4.7 lists the checks to skip (ARMING_SKIPCHK) instead of those to run
-        if value != 1:
-            raise RenderError("ARMING_CHECK other than 1 (all checks) has no automatic 4.7 "
-                              "translation: set ARMING_SKIPCHK by hand")
-        return "ARMING_SKIPCHK", 0.0
+        return "ARMING_SKIPCHK", float(skipped_checks(int(value)))
     return name, value
+
+
+# The checks ARMING_CHECK names by bit in Rover 4.5 (firmware_params/rover-4.5.3.tsv);
+# 4.7's ARMING_SKIPCHK uses the same bit for the same check (AP_Arming.h `Check`).
+ROVER_ARMING_CHECK_BITS = (1, 2, 3, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19)
+
+
+def skipped_checks(arming_check: int) -> int:
+    """ARMING_CHECK (the checks to run; 1 = all) as 4.7's ARMING_SKIPCHK (the checks to skip)."""
+    if arming_check == 1:
+        return 0
+    if arming_check & 1:
+        raise RenderError("ARMING_CHECK with bit 0 (all) and other bits has no 4.7 translation: "
+                          "set ARMING_SKIPCHK by hand")
+    return sum(1 << bit for bit in ROVER_ARMING_CHECK_BITS if not arming_check >> bit & 1)
 
 
 def _substitute_boat_id(text: str, boat_id: int, source: str) -> str:

@@ -33,12 +33,25 @@ class AutopilotConfig:
     auto_arm: bool = setting(True)             # arm ourselves once in the wanted mode
     retry_initial_s: float = setting(1.0, gt=0)    # first retry delay for mode/arm/stream requests
     retry_max_s: float = setting(8.0, gt=0)        # backoff cap
+    # send the mission's own pose to the autopilot (VISION_POSITION_ESTIMATE) for
+    # EKF3's ExternalNav source (docs/field-link.md)
+    external_nav: bool = setting(False)
+    # with external_nav: where the local NED origin is, sent as the autopilot's EKF
+    # origin (SET_GPS_GLOBAL_ORIGIN) so that its position is also a location
+    ekf_origin_deg: tuple[float, float] | None = setting(None, what="lat_deg, lon_deg")
 
     def __post_init__(self):
         try:
             parse_endpoint(self.url)
         except ValueError as exc:
             raise FieldError("url", f"{exc} (got {self.url!r})") from None
+        if self.ekf_origin_deg is not None:
+            lat, lon = self.ekf_origin_deg
+            if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+                raise FieldError("ekf_origin_deg", f"expected [lat_deg, lon_deg] within +-90, +-180, "
+                                 f"got [{lat:g}, {lon:g}]")
+            if not self.external_nav:
+                raise FieldError("ekf_origin_deg", "is sent only with external_nav: true")
         if self.retry_max_s < self.retry_initial_s:
             raise FieldError("retry_max_s", f"expected a number >= {self.retry_initial_s:g}, "
                              f"got {self.retry_max_s:g}")

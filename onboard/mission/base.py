@@ -24,6 +24,8 @@ What a mission declares (class attributes):
   autopilot's position estimate).
 - `needs_vision` / `needs_estimation`: the `vision:` / `estimation:` sections
   are read (with their defaults) even when absent from the file.
+- `has_own_pose`: `own_pose_estimate` gives the mission's own position (from
+  its own estimator), which `autopilot.external_nav` sends to the autopilot.
 
 What it is called with (each call on the event loop, never concurrently):
 
@@ -35,6 +37,9 @@ What it is called with (each call on the event loop, never concurrently):
     step(state, now_s, dt_s)        only while in control with a fresh state
     tick_fields(now_s, state)       the mission's part of the tick's log record
     after_tick(now_s)               after the command went out (events)
+    own_pose_estimate(now_s)        optional: its own position estimate now, with
+                                    covariance, in local NED (for the autopilot's
+                                    ExternalNav source); None when it has none
     start_fields(), describe()      the start record and the status line
     stats()                         counters for the shutdown record
     reset()                         the autopilot rebooted (its clock restarted)
@@ -75,6 +80,18 @@ class Guidance:
     speed_cmd_mps: float = 0.0             # along the bow; < 0: astern
 
 
+@dataclass(frozen=True, slots=True)
+class PoseEstimate:
+    """A mission's own position in the autopilot's local NED frame (the EKF origin
+    the mission's coordinates are given in), at `time_s` on the boat clock. A boat
+    floats: its height is the water surface, so the pose is horizontal."""
+    time_s: float
+    north_m: float
+    east_m: float
+    cov_ne_m2: tuple[float, float, float]   # (nn, ne, ee) of the position covariance
+    reset_counter: int = 0                  # changes whenever the estimate jumped (a filter reset)
+
+
 class MissionHost(Protocol):
     """What the boat process gives a mission."""
     cfg: "BoatConfig"
@@ -98,6 +115,7 @@ class Mission:
     output_modes: ClassVar[tuple[str, ...]] = ("steer_throttle", "guided")
     needs_vision: ClassVar[bool] = False
     needs_estimation: ClassVar[bool] = False
+    has_own_pose: ClassVar[bool] = False      # own_pose_estimate() can give a pose
 
     @classmethod
     def read_config(cls, section: Section, boat_id: int) -> Any:
@@ -142,6 +160,10 @@ class Mission:
 
     def after_tick(self, now_s: float) -> None:
         pass
+
+    def own_pose_estimate(self, now_s: float) -> PoseEstimate | None:
+        """The mission's own position estimate at the tick (None: it has none)."""
+        return None
 
     # ------------------------------------------------------------------ lifecycle
     def start_fields(self) -> dict[str, Any]:

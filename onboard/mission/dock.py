@@ -19,7 +19,7 @@ from onboard.boat_log import log_value as _r
 from onboard.config_reader import Section, build, read_dataclass
 from onboard.control.own_state import AttitudeState
 from onboard.localisation import GpsFixReader, LocalisationEstimate, Localiser, VisionFrontEnd
-from onboard.mission.base import Guidance, Mission, attitude_log_fields
+from onboard.mission.base import Guidance, Mission, PoseEstimate, attitude_log_fields
 from onboard.mission.dock_guidance import (ApproachConfig, CubePose, DockConfig, DockGuidance, DockStatus,
                                            HoldConfig, SearchConfig)
 from onboard.perception.frame_queue import process_frames
@@ -80,6 +80,7 @@ class DockMission(Mission):
     output_modes = ("steer_throttle",)
     needs_vision = True
     needs_estimation = True
+    has_own_pose = True
 
     @classmethod
     def read_config(cls, section: Section, boat_id: int) -> DockMissionConfig:
@@ -224,6 +225,17 @@ class DockMission(Mission):
         if self.status is not None and self.status.complete:
             self.announce_complete(f"dock mission complete at t={now_s:.1f} s: held the stand-off "
                                    f"point for {self.cfg.dock.hold_s:g} s; still holding", at_end="hold")
+
+    def own_pose_estimate(self, now_s: float) -> PoseEstimate | None:
+        """The EKF's position at the tick (None before its first fix)."""
+        ekf = None if self.estimate is None else self.estimate.ekf
+        if ekf is None:
+            return None
+        cov = ekf.position_cov_m2
+        own_filter = self.localiser.ekf
+        resets = own_filter.gap_resets + sum(kind.resets for kind in own_filter.stats.values())
+        return PoseEstimate(ekf.time_s, ekf.north_m, ekf.east_m,
+                            (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])), resets)
 
     # ------------------------------------------------------------------ lifecycle
     def start_fields(self) -> dict[str, Any]:

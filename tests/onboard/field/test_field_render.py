@@ -34,8 +34,10 @@ def test_4_7_names():
     assert v == {"MAV_SYSID": 9, "MAV_GCS_SYSID": 9, "GPS1_TYPE": 0, "MAV3_EXTRA1": 10, "ARMING_SKIPCHK": 0}
     assert name_in_4_7("SR0_RAW_SENS", 10) == ("MAV1_RAW_SENS", 10)
     assert name_in_4_7("CRUISE_SPEED", 1.5) == ("CRUISE_SPEED", 1.5)
-    with pytest.raises(RenderError, match="ARMING_CHECK other than 1"):
-        name_in_4_7("ARMING_CHECK", 4)
+    # every check but VisualOdometry (bit 18) to run -> that one to skip
+    assert name_in_4_7("ARMING_CHECK", 785918) == ("ARMING_SKIPCHK", float(1 << 18))
+    with pytest.raises(RenderError, match="ARMING_CHECK with bit 0"):
+        name_in_4_7("ARMING_CHECK", 5)
 
 
 @pytest.mark.parametrize("boat_id", [0, 256, -3])

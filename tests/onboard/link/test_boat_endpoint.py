@@ -78,3 +78,25 @@ def test_a_serial_autopilot_keeps_the_perception_stream_on_the_boats_default_por
                                            "cube": {"north_m": 0, "east_m": 0}}})
     assert cfg.perception.url == "tcp:127.0.0.1:14561"
 
+
+def test_external_nav_needs_a_mission_with_its_own_pose():
+    with pytest.raises(ConfigError, match="autopilot.external_nav: mission.type waypoints has no position"):
+        config_from_mapping({"boat_id": 1, "autopilot": {"external_nav": True},
+                             "mission": {"waypoints_ned_m": [[0, 0], [10, 0]]}})
+    cfg = config_from_mapping({"boat_id": 1, "autopilot": {"external_nav": True},
+                               "mission": {"type": "dock", "standoff_cube_m": [5, 0],
+                                           "cube": {"north_m": 0, "east_m": 0}}})
+    assert cfg.autopilot.external_nav
+
+
+def test_the_ekf_origin_is_optional_checked_and_only_for_external_nav():
+    dock = {"type": "dock", "standoff_cube_m": [5, 0], "cube": {"north_m": 0, "east_m": 0}}
+    cfg = config_from_mapping({"boat_id": 1, "autopilot": {"external_nav": True}, "mission": dock})
+    assert cfg.autopilot.ekf_origin_deg is None
+    cfg = config_from_mapping({"boat_id": 1, "mission": dock,
+                               "autopilot": {"external_nav": True, "ekf_origin_deg": [32.7, -97.2]}})
+    assert cfg.autopilot.ekf_origin_deg == (32.7, -97.2)
+    for autopilot, why in (({"external_nav": True, "ekf_origin_deg": [95, 0]}, r"within \+-90"),
+                           ({"ekf_origin_deg": [32.7, -97.2]}, "only with external_nav: true")):
+        with pytest.raises(ConfigError, match=f"autopilot.ekf_origin_deg: .*{why}"):
+            config_from_mapping({"boat_id": 1, "autopilot": autopilot, "mission": dock})

@@ -42,6 +42,7 @@ from onboard.comms.policy import rf_start_fields
 from onboard.config import BoatConfig, ConfigError, load_config
 from onboard.control.output import make_output, tick_command
 from onboard.link.autopilot_client import AutopilotClient
+from onboard.link.external_nav import ExternalNavSender
 from onboard.link.mavlink_connection import LinkOpenError, MavlinkConnection
 from onboard.link.telemetry import TelemetryState, message_time_ms
 from onboard.log_records import RecordClock, start_record
@@ -82,7 +83,9 @@ class BoatProcess:
         self.inputs = BoundaryInputs(self.mission.steering_telemetry, self.period_ms)
         self.output = make_output(cfg.output_mode, cfg.control)
         self.conn = MavlinkConnection(cfg.autopilot.url, cfg.boat_id, COMPANION_COMPONENT_ID,
-                                      on_message=self._on_message, on_batch=self._on_batch)
+                                      on_message=self._on_message, on_batch=self._on_batch,
+                                      autopilot=(cfg.autopilot.system_id, cfg.autopilot.component_id),
+                                      emit=self.emit)
         self.conn.tap = tlog
         self.signing = None
         if cfg.autopilot.signing_key:
@@ -98,6 +101,10 @@ class BoatProcess:
         if cfg.rf.allowed:
             from onboard.comms.boat_comms import BoatComms
             self.comms = BoatComms(self)
+        self.external_nav = None
+        if cfg.autopilot.external_nav:
+            self.external_nav = ExternalNavSender(self.conn.send, cfg.autopilot.system_id,
+                                                  cfg.autopilot.ekf_origin_deg)
         self.last_tick_ms: int | None = None
         self.ticks = 0
         self.error_count = 0
@@ -150,6 +157,8 @@ class BoatProcess:
             if not self.client.is_from_autopilot(msg):
                 if msg.get_type() == "STATUSTEXT" and msg.get_srcSystem() == self.cfg.autopilot.system_id:
                     self.client.handle_statustext_any_component(msg)
+                elif msg.get_type() == "HEARTBEAT":
+                    self.client.handle_other_heartbeat(msg, self.conn.source_text())
                 return
             ap_ms = message_time_ms(msg)
             boat_ms = None
@@ -300,6 +309,14 @@ class BoatProcess:
             # One datagram per tick (the reader's bundle, or the settle timer's).
             self.client.send_command(cmd, self.latest_ap_ms or 0)
             self.client.after_tick(now_s)
+        except Exception as exc:
+            self.error("sending command", exc)
+        if self.external_nav is not None:
+            try:
+                self.external_nav.tick(now_s, self.mission.own_pose_estimate(now_s), self.clock.offset_ms)
+            except Exception as exc:
+                self.error("sending the pose (external_nav)", exc)
+        try:
             # Out now, not when the reader's bundle closes: the tick's log line is
             # then written while the simulator (or the autopilot) already has it.
             self.conn.flush_bundle()
@@ -316,6 +333,8 @@ class BoatProcess:
         start["rf"] = rf_start_fields(cfg.rf, bus_state)
         if self.signing is not None:
             start["autopilot_signing"] = True
+        if self.external_nav is not None:
+            start["external_nav"] = True
         self.log.write(start)
         self.log.flush()
         self.status(f"boat {cfg.boat_id} starting: output {cfg.output_mode}, autopilot {cfg.autopilot.url}, "
@@ -374,6 +393,7 @@ class BoatProcess:
             await asyncio.sleep(_SUPERVISE_PERIOD_S)
             try:
                 with self.conn.bundle():
+                    self.conn.supervise()
                     self.client.supervise()
                     if self.comms is not None:
                         self.comms.service()
@@ -402,6 +422,8 @@ class BoatProcess:
         extra = {} if self.perception is None else self.perception.stats()
         if self.cameras is not None:
             extra.update(self.cameras.stats())
+        if self.external_nav is not None:
+            extra.update(self.external_nav.stats())
         try:
             extra.update(self.mission.stats())
         except Exception as exc:

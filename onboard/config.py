@@ -36,7 +36,8 @@ from onboard.comms.config import RfConfig
 from onboard.comms.policy import zenoh_installed
 from onboard.config_reader import ConfigError, Section, read_dataclass, read_yaml_file, show
 from onboard.control.config import ControlConfig
-from onboard.link.config import AutopilotConfig, default_autopilot_url, parse_udp_url
+from onboard.link.config import AutopilotConfig, default_autopilot_port, default_autopilot_url
+from onboard.link.endpoint import endpoint_port
 from onboard.mission.registry import mission_class, mission_types
 from onboard.perception.config import PerceptionConfig, default_perception_url
 from onboard.preflight.config import PreflightConfig
@@ -123,7 +124,8 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
     mission_type = m.choice("type", mission_types(), "waypoints")
     mission_cls = mission_class(mission_type)
     mission = mission_cls.read_config(m, boat_id)
-    _, _, autopilot_port = parse_udp_url(autopilot.url)
+    # the perception stream sits beside the autopilot's port (a serial autopilot: the boat's default one)
+    autopilot_port = endpoint_port(autopilot.endpoint) or default_autopilot_port(boat_id)
     perception = read_dataclass(root.section("perception"), PerceptionConfig,
                                 defaults={"url": default_perception_url(autopilot_port)})
     log = read_dataclass(root.section("log"), LogConfig, defaults={"path": f"scarab-boat{boat_id}.jsonl"})
@@ -142,6 +144,9 @@ def config_from_mapping(data: Any, source: str = "<config>") -> BoatConfig:
         raise root.error("output_mode", f"mission.type {mission_type} needs output_mode "
                          f"{' or '.join(mission_cls.output_modes)} (GUIDED needs the autopilot's position "
                          f"estimate, which a boat without GPS does not have), got {output_mode!r}")
+    if autopilot.external_nav and not mission_cls.has_own_pose:
+        raise root.error_at("autopilot.external_nav", f"mission.type {mission_type} has no position "
+                            "estimate of its own to send the autopilot (the dock mission has one)")
     root.finish()
     return BoatConfig(source_file=source, boat_id=boat_id, name=name, autopilot=autopilot,
                       output_mode=output_mode, control=control, mission_type=mission_type, mission=mission,

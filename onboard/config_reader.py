@@ -15,7 +15,7 @@ them from a `Section`. The field's type says how its value is read:
     tuple[tuple[float, float], ...]  a list of pairs (metadata what="...", min_items)
     a dataclass                   a sub-section, read the same way
     dict                          a mapping, its values as they are
-    X | None (default None)       left out: None; given: read as X
+    X | None = setting(None)      optional: None when left out, else read as X
 
 A field without a default is required; one whose default is None may be left
 out (or null). Unknown keys are errors with a
@@ -246,8 +246,8 @@ def _strip_optional(tp):
 def _read_field(s: Section, fl: dataclasses.Field, tp, default: Any) -> Any:
     m = fl.metadata
     key = fl.name
-    if default is None and s.data.get(key) is None:
-        s.used.add(key)            # an optional field left out (or null): None
+    if default is None and not s.has(key):
+        s.used.add(key)             # an optional field (`X | None = setting(None)`) left out
         return None
     tp = _strip_optional(tp)
     if dataclasses.is_dataclass(tp):

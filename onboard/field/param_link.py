@@ -14,19 +14,14 @@ ArduPilot's rules it relies on (libraries/GCS_MAVLink/GCS_Param.cpp):
 """
 from __future__ import annotations
 
-import re
 import time
 from dataclasses import dataclass
 from typing import Callable
 
+from onboard.link.endpoint import parse_endpoint, pymavlink_device
 from onboard.progress import ProgressLine
 
-CONNECT_FORMS = ("udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device "
-                 "(/dev/ttyACM0[,BAUD], COM3[,BAUD])")
-DEFAULT_BAUD = 115200
 GCS_HEARTBEAT_PERIOD_S = 1.0
-_NET_RE = re.compile(r"^(udpin|udpout|tcp):([^:\s]+):(\d{1,5})$")
-_SERIAL_RE = re.compile(r"^(/dev/\S+?|COM\d+)(?:,(\d+))?$", re.IGNORECASE)
 
 
 class LinkError(Exception):
@@ -34,24 +29,14 @@ class LinkError(Exception):
     parameters); one-line message."""
 
 
-@dataclass(frozen=True, slots=True)
-class Endpoint:
-    device: str          # what pymavlink's mavlink_connection takes
-    baud: int
-
-
-def parse_connect(text: str) -> Endpoint:
+def parse_connect(text: str) -> tuple[str, int]:
     """A --connect string checked before pymavlink sees it (pymavlink would take a
-    typo for a log file to replay, or a serial device to open)."""
-    m = _NET_RE.match(text)
-    if m:
-        if not 0 < int(m.group(3)) < 65536:
-            raise LinkError(f"--connect {text!r}: port must be 1..65535")
-        return Endpoint(text, DEFAULT_BAUD)
-    m = _SERIAL_RE.match(text)
-    if m:
-        return Endpoint(m.group(1), int(m.group(2)) if m.group(2) else DEFAULT_BAUD)
-    raise LinkError(f"--connect {text!r}: expected {CONNECT_FORMS}")
+    typo for a log file to replay, or a serial device to open): the forms of
+    `autopilot.url` (onboard/link/endpoint.py), as pymavlink's (device, baud)."""
+    try:
+        return pymavlink_device(parse_endpoint(text))
+    except ValueError as exc:
+        raise LinkError(f"--connect {text!r}: {exc}") from None
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,11 +53,11 @@ class ParamLink:
                  clock: Callable[[], float] = time.monotonic) -> None:
         from pymavlink import mavutil
         self._mavutil = mavutil
-        endpoint = parse_connect(connect)
+        device, baud = parse_connect(connect)
         if not 1 <= source_system <= 255:
             raise LinkError(f"--source-system must be 1..255, got {source_system}")
         try:
-            self.conn = mavutil.mavlink_connection(endpoint.device, baud=endpoint.baud,
+            self.conn = mavutil.mavlink_connection(device, baud=baud,
                                                    source_system=source_system,
                                                    source_component=source_component,
                                                    dialect="ardupilotmega", autoreconnect=False)

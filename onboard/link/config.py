@@ -5,32 +5,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from onboard.config_reader import FieldError, setting
-from onboard.endpoints import split_host_port
+from onboard.link.endpoint import Endpoint, parse_endpoint
 
 # Default autopilot port of boat i: 14550 + 10*(i-1) (DESIGN.md "Default ports").
 AUTOPILOT_PORT_BASE = 14550
 AUTOPILOT_PORT_STRIDE = 10
 
 
+def default_autopilot_port(boat_id: int) -> int:
+    return AUTOPILOT_PORT_BASE + AUTOPILOT_PORT_STRIDE * (boat_id - 1)
+
+
 def default_autopilot_url(boat_id: int) -> str:
-    return f"udpout:127.0.0.1:{AUTOPILOT_PORT_BASE + AUTOPILOT_PORT_STRIDE * (boat_id - 1)}"
-
-
-def parse_udp_url(url: str) -> tuple[str, str, int]:
-    """'udpout:127.0.0.1:14550' -> ('udpout', '127.0.0.1', 14550). Raises ValueError with the reason."""
-    try:
-        scheme, host, port = split_host_port(url, ("udpout", "udpin", "udp"), "udpout:HOST:PORT or udpin:HOST:PORT")
-    except ValueError as exc:
-        if url.split(":")[0] in ("udpout", "udpin", "udp"):
-            raise
-        raise ValueError(f"{exc} (for a serial autopilot run mavlink-router and point this at its UDP "
-                         "endpoint)") from None
-    return ("udpin" if scheme == "udp" else scheme), host, port
+    return f"udpout:127.0.0.1:{default_autopilot_port(boat_id)}"
 
 
 @dataclass(frozen=True, slots=True)
 class AutopilotConfig:
-    # udpout:HOST:PORT (we send first) or udpin:HOST:PORT (we listen); default from the boat id
+    # a connection string (onboard/link/endpoint.py); default udpout to the boat's port
     url: str = setting()
     system_id: int = setting(ge=1, le=255)     # the autopilot's MAVLink system id (= boat id)
     component_id: int = setting(1, ge=0, le=255)   # 1 = MAV_COMP_ID_AUTOPILOT1
@@ -42,18 +34,35 @@ class AutopilotConfig:
     retry_initial_s: float = setting(1.0, gt=0)    # first retry delay for mode/arm/stream requests
     retry_max_s: float = setting(8.0, gt=0)        # backoff cap
     signing_key: str | None = setting(None)    # MAVLink 2 signing key file (onboard/link/signing.py)
+    # send the mission's own pose to the autopilot (VISION_POSITION_ESTIMATE) for
+    # EKF3's ExternalNav source (docs/field-link.md)
+    external_nav: bool = setting(False)
+    # with external_nav: where the local NED origin is, sent as the autopilot's EKF
+    # origin (SET_GPS_GLOBAL_ORIGIN) so that its position is also a location
+    ekf_origin_deg: tuple[float, float] | None = setting(None, what="lat_deg, lon_deg")
 
     def __post_init__(self):
         try:
-            parse_udp_url(self.url)
+            parse_endpoint(self.url)
         except ValueError as exc:
-            raise FieldError("url", f"{exc}, got {self.url!r}") from None
+            raise FieldError("url", f"{exc} (got {self.url!r})") from None
         if self.signing_key is not None:
             from onboard.link.signing import SigningKeyError, read_key_file
             try:
                 read_key_file(self.signing_key)
             except SigningKeyError as exc:
                 raise FieldError("signing_key", str(exc)) from None
+        if self.ekf_origin_deg is not None:
+            lat, lon = self.ekf_origin_deg
+            if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+                raise FieldError("ekf_origin_deg", f"expected [lat_deg, lon_deg] within +-90, +-180, "
+                                 f"got [{lat:g}, {lon:g}]")
+            if not self.external_nav:
+                raise FieldError("ekf_origin_deg", "is sent only with external_nav: true")
         if self.retry_max_s < self.retry_initial_s:
             raise FieldError("retry_max_s", f"expected a number >= {self.retry_initial_s:g}, "
                              f"got {self.retry_max_s:g}")
+
+    @property
+    def endpoint(self) -> Endpoint:
+        return parse_endpoint(self.url)

@@ -26,6 +26,8 @@ What a mission declares (class attributes):
   are read (with their defaults) even when absent from the file.
 - `takes_control`: False for a mission that never drives (idle): the process
   then never asks for a mode or arming and leaves the RC channels to the radio.
+- `has_own_pose`: `own_pose_estimate` gives the mission's own position (from
+  its own estimator), which `autopilot.external_nav` sends to the autopilot.
 
 What it is called with (each call on the event loop, never concurrently):
 
@@ -37,6 +39,9 @@ What it is called with (each call on the event loop, never concurrently):
     step(state, now_s, dt_s)        only while in control with a fresh state
     tick_fields(now_s, state)       the mission's part of the tick's log record
     after_tick(now_s)               after the command went out (events)
+    own_pose_estimate(now_s)        optional: its own position estimate now, with
+                                    covariance, in local NED (for the autopilot's
+                                    ExternalNav source); None when it has none
     start_fields(), describe()      the start record and the status line
     stats()                         counters for the shutdown record
     reset()                         the autopilot rebooted (its clock restarted)
@@ -82,6 +87,18 @@ class Guidance:
     speed_cmd_mps: float = 0.0             # along the bow; < 0: astern
 
 
+@dataclass(frozen=True, slots=True)
+class PoseEstimate:
+    """A mission's own position in the autopilot's local NED frame (the EKF origin
+    the mission's coordinates are given in), at `time_s` on the boat clock. A boat
+    floats: its height is the water surface, so the pose is horizontal."""
+    time_s: float
+    north_m: float
+    east_m: float
+    cov_ne_m2: tuple[float, float, float]   # (nn, ne, ee) of the position covariance
+    reset_counter: int = 0                  # changes whenever the estimate jumped (a filter reset)
+
+
 class MissionHost(Protocol):
     """What the boat process gives a mission."""
     cfg: "BoatConfig"
@@ -110,6 +127,7 @@ class Mission:
     needs_vision: ClassVar[bool] = False
     needs_estimation: ClassVar[bool] = False
     takes_control: ClassVar[bool] = True
+    has_own_pose: ClassVar[bool] = False      # own_pose_estimate() can give a pose
 
     @classmethod
     def read_config(cls, section: Section, boat_id: int) -> Any:
@@ -159,6 +177,10 @@ class Mission:
 
     def after_tick(self, now_s: float) -> None:
         pass
+
+    def own_pose_estimate(self, now_s: float) -> PoseEstimate | None:
+        """The mission's own position estimate at the tick (None: it has none)."""
+        return None
 
     # ------------------------------------------------------------------ lifecycle
     def start_fields(self) -> dict[str, Any]:

@@ -37,21 +37,21 @@ def test_a_file_for_another_boat_is_noticed():
 @pytest.mark.parametrize("text, device, baud", [
     ("udpin:0.0.0.0:14550", "udpin:0.0.0.0:14550", 115200),
     ("udpout:192.168.3.3:14550", "udpout:192.168.3.3:14550", 115200),
+    ("udpin://0.0.0.0:14550", "udpin:0.0.0.0:14550", 115200),
     ("tcp:127.0.0.1:5760", "tcp:127.0.0.1:5760", 115200),
+    ("tcpout:127.0.0.1:5760", "tcp:127.0.0.1:5760", 115200),
     ("/dev/ttyACM0", "/dev/ttyACM0", 115200),
     ("/dev/serial/by-id/usb-CubePilot,921600", "/dev/serial/by-id/usb-CubePilot", 921600),
-    ("COM3,57600", "COM3", 57600),
+    ("serial:///dev/ttyAMA0:921600", "/dev/ttyAMA0", 921600),
 ])
-def test_connect_forms(text, device, baud):
-    e = parse_connect(text)
-    assert (e.device, e.baud) == (device, baud)
+def test_connect_takes_the_autopilot_url_forms(text, device, baud):
+    assert parse_connect(text) == (device, baud)
 
 
-@pytest.mark.parametrize("text", ["udp:14550", "udpout:host", "127.0.0.1:14550", "serial:///dev/ttyS0",
-                                  "flight.tlog", "udpin:0.0.0.0:70000"])
+@pytest.mark.parametrize("text", ["udpout:host", "127.0.0.1:14550", "flight.tlog", "udpin:0.0.0.0:70000"])
 def test_bad_connect_strings_name_the_forms(text):
     with pytest.raises(LinkError, match=r"--connect") as err:
         parse_connect(text)
     assert "\n" not in str(err.value)
     if not text.endswith("70000"):
-        assert "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device" in str(err.value)
+        assert "udpout:HOST:PORT" in str(err.value)         # the form it expected

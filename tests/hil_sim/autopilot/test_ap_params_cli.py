@@ -93,7 +93,7 @@ def test_bad_link_and_file_give_one_line_errors(tmp_path):
     f.write_text("CRUISE_SPEED 1.5\n")
     bad = scarab_params("diff", str(f), "--connect", "udp:14550")
     assert bad.returncode == 2 and len(bad.stderr.splitlines()) == 1
-    assert "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device" in bad.stderr
+    assert "--connect 'udp:14550': expected udp:HOST:PORT" in bad.stderr      # names the form it expected
     silent = scarab_params("diff", str(f), "--connect", f"udpout:127.0.0.1:{free_udp_port()}", "--timeout", "1")
     assert silent.returncode == 2 and "no autopilot heartbeat" in silent.stderr
     missing = scarab_params("push", str(tmp_path / "none.parm"), "--connect", "udpout:127.0.0.1:9")

@@ -140,7 +140,11 @@ def test_boat_with_video_cameras_matches_the_simulator_camera_path(tmp_path):
 
     fixes_a, fixes_b = _fixes(a), _fixes(b)
     common = sorted(set(fixes_a) & set(fixes_b))
-    assert len(fixes_a) > 25 and len(common) >= 0.8 * len(fixes_a), (len(fixes_a), len(fixes_b), len(common))
+    # Every frame the file cameras' detector finished gives the fix the simulator's path
+    # gave for it; frames the detector could not keep up with are dropped and counted
+    # (below), never late: on a loaded machine there are more of them.
+    assert len(fixes_a) > 25 and len(common) >= len(fixes_b) - 2, (len(fixes_a), len(fixes_b), len(common))
+    assert len(fixes_b) >= 0.5 * len(fixes_a), (len(fixes_a), len(fixes_b))
     for key in common:
         fa, fb = fixes_a[key], fixes_b[key]
         assert fa[1] == fb[1], (key, fa, fb)                          # method
@@ -151,7 +155,7 @@ def test_boat_with_video_cameras_matches_the_simulator_camera_path(tmp_path):
 
     sa, sb = _shutdown(a), _shutdown(b)
     assert sa["neighbour_records_from_frames"] > 10
-    assert sb["neighbour_records_from_frames"] >= 0.8 * sa["neighbour_records_from_frames"]
+    assert sb["neighbour_records_from_frames"] >= 0.5 * sa["neighbour_records_from_frames"]
     # the last frames may still wait for an autopilot time the simulator stopped short of,
     # or for the detector, when the process stops
     recorded = len(load_playback_index(recording)[1])

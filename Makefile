@@ -1,10 +1,10 @@
 # The two commands of the quick start. Each creates .venv and installs the
-# project with every extra (simulator plots, gain design, tests, RF bus) when
-# pyproject.toml is newer than the install.
+# project with every extra (simulator plots, gain design, tests, RF bus,
+# campaigns on Dask) when pyproject.toml is newer than the install.
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-EXTRAS := sim,design,test,rf
+EXTRAS := sim,design,test,rf,campaign
 OUT ?= runs/demo
 
 .PHONY: demo test test-slow clean

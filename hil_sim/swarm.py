@@ -116,6 +116,16 @@ def _yield_to_simulator(pid: int) -> None:
         pass
 
 
+def _has_terminal() -> bool:
+    """Whether this process has a controlling terminal (whose Ctrl-C reaches
+    every process of the foreground group)."""
+    try:
+        os.close(os.open("/dev/tty", os.O_RDONLY | os.O_NOCTTY))
+        return True
+    except OSError:
+        return False
+
+
 def _interrupt(signum, _frame):
     raise KeyboardInterrupt
 
@@ -173,9 +183,12 @@ def swarm_command(args: argparse.Namespace) -> int:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     print(f"scarab swarm: {scenario.name} with {len(scenario.boats)} boat(s), seed {scenario.seed}, "
           f"speed {speed}; output in {out_dir}", flush=True)
-    # The children ignore the terminal's Ctrl-C (own sessions): this process
-    # stops them in order, simulator first, so every log is closed properly.
-    sim = subprocess.Popen(_python_command(*sim_args), env=env, start_new_session=True)
+    # On a terminal the children get sessions of their own, out of reach of its
+    # Ctrl-C: this process stops them in order, simulator first, so every log is
+    # closed properly. Without one (a campaign's run) they stay in this process's
+    # group, so the whole run is one group that its owner can end at once.
+    own_sessions = _has_terminal()
+    sim = subprocess.Popen(_python_command(*sim_args), env=env, start_new_session=own_sessions)
     boats: list[tuple[int, subprocess.Popen]] = []
     boat_cpu_s: dict[int, float] = {}
     boat_cpu_at_start: dict[int, float] = {}
@@ -186,7 +199,7 @@ def swarm_command(args: argparse.Namespace) -> int:
             out_file = (out_dir / f"boat-{spec.boat_id}.out").open("w")
             boats.append((spec.boat_id, subprocess.Popen(
                 _python_command("boat", "--config", str(path)), stdout=out_file,
-                stderr=subprocess.STDOUT, env=env, start_new_session=True)))
+                stderr=subprocess.STDOUT, env=env, start_new_session=own_sessions)))
             if args.speed is None:
                 _yield_to_simulator(boats[-1][1].pid)
         reported_dead: set[int] = set()

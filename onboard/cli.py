@@ -19,7 +19,8 @@ from typing import Callable, Iterable
 from onboard.distribution import command_entry_points, version_text
 
 # The module a command may find missing -> the extra that installs it.
-EXTRA_OF_MODULE = {"matplotlib": "sim", "cvxpy": "design", "clarabel": "design"}
+EXTRA_OF_MODULE = {"matplotlib": "sim", "cvxpy": "design", "clarabel": "design", "dask": "campaign",
+                   "distributed": "campaign"}
 
 EXAMPLES_HEADING = "examples:\n"
 

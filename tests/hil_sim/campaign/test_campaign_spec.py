@@ -1,0 +1,79 @@
+"""The campaign file: seeds, groups, overrides, and one-line errors naming the key."""
+from pathlib import Path
+
+import pytest
+
+from hil_sim.campaign.results import judge, percentile
+from hil_sim.campaign.spec import CampaignSpecError, load_campaign, parse_seeds
+
+DATA = Path(__file__).resolve().parents[2] / "data"
+
+
+def write(tmp_path, text):
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_seeds_as_a_range_a_single_seed_or_a_list():
+    assert parse_seeds("1-5") == (1, 2, 3, 4, 5)
+    assert parse_seeds("7") == (7,)
+    assert parse_seeds(3) == (3,)
+    assert parse_seeds([5, 1, 9]) == (5, 1, 9)
+
+
+@pytest.mark.parametrize("bad", ["5-1", "a-b", [1, 1], [], True, [1.5], "-3"])
+def test_bad_seeds_are_refused(bad):
+    with pytest.raises(ValueError):
+        parse_seeds(bad)
+
+
+def test_the_suite_campaign_expands_to_its_runs(tmp_path):
+    spec = load_campaign(DATA / "campaigns" / "small.yaml")
+    tasks = spec.tasks(tmp_path)
+    assert [t.run_id for t in tasks] == ["triangle/seed-1", "triangle/seed-2", "line/seed-1", "line/seed-2"]
+    assert Path(tasks[0].scenario) == (DATA / "formation-triangle.yaml").resolve()   # next to the file
+    assert tasks[2].scenario == "line"                                                # a packaged name
+    assert tasks[3].overrides["environment"] == {"wind_speed_mps": 6.0}
+    assert tasks[0].run_dir == str(tmp_path / "runs" / "triangle" / "seed-1")
+
+
+@pytest.mark.parametrize("text,message", [
+    ("groups: []", "groups: expected a non-empty list"),
+    ("groups: [{name: a, scenario: line}]", "groups[0].seeds: missing"),
+    ("groups: [{name: a, scenario: line, seeds: 1-2, fidelty: camera}]", "groups[0].fidelty: unknown key"),
+    ("groups: [{name: a, scenario: line, seeds: 1-2, fidelity: lidar}]", "expected one of sensor, camera"),
+    ("groups: [{name: a, scenario: line, seeds: 2-1}]", "groups[0].seeds: range '2-1' ends before"),
+    ("groups: [{name: a, scenario: line, seeds: 1, time_limit_s: 0}]", "groups[0].time_limit_s: expected a number > 0"),
+    ("groups: [{name: a, scenario: line, seeds: 1}, {name: a, scenario: line, seeds: 2}]", "'a' is used twice"),
+    ("groups: [{name: 'a b', scenario: line, seeds: 1}]", "groups[0].name"),
+    ("grups: []", "grups: unknown key"),
+])
+def test_a_bad_campaign_file_names_the_key(tmp_path, text, message):
+    path = write(tmp_path, text)
+    with pytest.raises(CampaignSpecError) as caught:
+        load_campaign(path)
+    assert str(path) in str(caught.value) and message in str(caught.value)
+    assert "\n" not in str(caught.value)
+
+
+FORMED = {"status": "ok", "converged": True, "ended_by": "converged", "e_t_s": 80.0, "e_f_final_m": 0.05,
+          "min_separation_m": 0.3, "collisions": 0, "sim_time_s": 100.0}
+
+
+def test_a_row_passes_only_formed_held_without_contact_and_in_time():
+    assert judge(FORMED, None) == (True, "formed at 80.0 s, smallest hull gap 0.3 m")
+    assert judge(FORMED, 120.0)[0]
+    assert judge(FORMED, 60.0) == (False, "formed late: e_t 80.0 s > 60 s")
+    assert judge(FORMED | {"collisions": 1, "min_separation_m": -0.1}, None)[1].startswith("contact: 1 collision")
+    assert judge(FORMED | {"min_separation_m": 0.0}, None)[1].startswith("contact")
+    assert judge(FORMED | {"ended_by": "duration"}, None)[1].startswith("formed at 80.0 s but did not hold")
+    assert judge(FORMED | {"converged": False, "e_t_s": None}, None)[1].startswith("did not form")
+    assert judge({"status": "timeout", "reason": "killed"}, None) == (False, "killed")
+    assert judge({"status": "ok", "completed": True}, None) == (True, "completed")
+
+
+def test_percentile_interpolates():
+    assert percentile([], 50) is None
+    assert percentile([1.0, 2.0, 3.0, 4.0], 50) == 2.5
+    assert percentile([3.0, 1.0, 2.0], 100) == 3.0

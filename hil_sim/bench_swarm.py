@@ -5,8 +5,11 @@ simulator and one boat process per boat, all over UDP/TCP on loopback) for a
 fixed stretch of sim time and reports the real-time factor, the control step
 latency per boat (measured by the simulator: from a boundary's telemetry leaving
 it to that boat's command arriving, so decoding, estimation, control and both
-socket hops) and the CPU one boat process uses. Prints a
-table and writes DIR/swarm.json.
+socket hops) and the CPU one boat process uses. In the same run it measures
+the lockstep floor for that size (hil_sim/lockstep_floor.py: as many processes
+exchanging the same MAVLink traffic per step, with no physics, sensing or
+control) and reports the real-time factor as a share of it. Prints a table and
+writes DIR/swarm.json.
 """
 from __future__ import annotations
 
@@ -15,6 +18,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+from hil_sim.lockstep_floor import measure_floor
 
 # boats -> scenario; a single boat runs the line crossing
 SIZES = {1: "line", 6: "raft-2x3", 9: "grid-3x3", 25: "grid-5x5"}
@@ -48,12 +53,22 @@ def run_size(boats: int, scenario: str, out_dir: Path, duration_s: float, port_b
     }
 
 
+def with_floor(row: dict, duration_s: float, port_base: int) -> dict:
+    """The row with the lockstep floor of its size and its RTF as a share of it."""
+    floor = measure_floor(row["boats"], duration_s, port_base)
+    share = 100.0 * row["rtf"] / floor["rtf"] if row.get("rtf") and floor["rtf"] else None
+    return row | {"floor_rtf": floor["rtf"], "floor_sim_cpu_pct": floor["sim_cpu_pct"],
+                  "rtf_share_of_floor_pct": None if share is None else round(share, 1)}
+
+
 def _table(rows: list[dict]) -> str:
-    head = f"{'boats':>5} {'scenario':<10} {'RTF':>7} {'step p50 ms':>11} {'step p99 ms':>11} {'CPU/boat %':>10} {'sim CPU %':>9}"
+    head = (f"{'boats':>5} {'scenario':<10} {'RTF':>7} {'floor RTF':>9} {'% of floor':>10} {'step p50 ms':>11} "
+            f"{'step p99 ms':>11} {'CPU/boat %':>10} {'sim CPU %':>9}")
     lines = [head, "-" * len(head)]
     for r in rows:
         fmt = lambda v, spec: format(v, spec) if v is not None else "-"   # noqa: E731
-        lines.append(f"{r['boats']:>5} {r['scenario']:<10} {fmt(r['rtf'], '7.1f')} "
+        lines.append(f"{r['boats']:>5} {r['scenario']:<10} {fmt(r['rtf'], '7.1f')} {fmt(r.get('floor_rtf'), '9.1f')} "
+                     f"{fmt(r.get('rtf_share_of_floor_pct'), '10.1f')} "
                      f"{fmt(r['step_latency_p50_ms'], '11.2f')} {fmt(r['step_latency_p99_ms'], '11.2f')} "
                      f"{fmt(r['cpu_per_boat_pct'], '10.1f')} {fmt(r.get('sim_cpu_pct'), '9.1f')}")
     lines.append(f"(the paper's six-boat Gazebo run: RTF {PAPER_RTF})")
@@ -75,11 +90,12 @@ def bench_swarm_command(out_dir: str, sizes: list[int] | None = None, duration_s
         print(f"scarab bench swarm: [{index + 1}/{len(sizes)}] {boats} boat(s), {SIZES[boats]}, "
               f"{duration_s:g} s of sim time ...", flush=True)
         try:
-            row = run_size(boats, SIZES[boats], out, duration_s, port_base)
+            row = with_floor(run_size(boats, SIZES[boats], out, duration_s, port_base), duration_s, port_base)
         except RuntimeError as exc:
             print(f"scarab bench swarm: {exc}", file=sys.stderr)
             return 1
-        print(f"scarab bench swarm:   RTF {row['rtf']}, {row['run_wall_s']} s wall", flush=True)
+        print(f"scarab bench swarm:   RTF {row['rtf']}, {row['run_wall_s']} s wall; lockstep floor RTF "
+              f"{row['floor_rtf']} ({row['rtf_share_of_floor_pct']} % of it)", flush=True)
         rows.append(row)
     (out / "swarm.json").write_text(json.dumps(rows, indent=2) + "\n")
     print(_table(rows))

@@ -121,6 +121,7 @@ def compute_metrics(scenario: Scenario, out_dir: Path, completed: bool = True) -
         "completed": completed and summary.get("ended_by") in ("duration", "mission_complete", "converged",
                                                                 "station_held"),
         "lockstep_timeouts": summary.get("lockstep_timeouts"),
+        "unconfirmed_sends": summary.get("unconfirmed_sends"),
     }
     kind = scenario.metrics.get("kind", "line")
     if kind == "formation":

@@ -126,6 +126,18 @@ class PerceptionServer:
             alive.append((client, pending))
         self._clients = alive
 
+    def peer_gone(self) -> bool:
+        """Whether a boat that was connected has closed its end (its process
+        exited): its socket reads as end-of-stream. Boats send nothing on it."""
+        for client, _ in self._clients:
+            try:
+                readable, _, _ = select.select([client], [], [], 0.0)
+                if readable and client.recv(1, socket.MSG_PEEK) == b"":
+                    return True
+            except (OSError, ValueError):
+                return True
+        return False
+
     def close(self) -> None:
         for client, _ in self._clients:
             client.close()

@@ -73,6 +73,9 @@ class RunSummary:
     step_latency_p50_ms: float | None = None
     step_latency_p99_ms: float | None = None
     sim_cpu_pct: float | None = None      # the simulator process's CPU over the scenario's wall time
+    # perception sends whose bytes a boat had not taken within the wait: like a
+    # lockstep timeout, a sign that the run depended on the machine's load
+    unconfirmed_sends: int = 0
 
 
 class SimRunner:
@@ -80,16 +83,26 @@ class SimRunner:
     # down) and no longer waited for, so one dead boat cannot slow the swarm to the
     # timeout rate; it is waited for again as soon as it answers.
     DETACH_AFTER_MISSED_STEPS = 3
+    # How long, in wall seconds, a lockstep boundary waits for a boat. A timeout
+    # makes the run depend on the machine's load, so the wait is what a slow
+    # boat can never need: with cameras, a boat runs every frame of the step
+    # through the detector, which on a loaded machine took more than the
+    # sensor fidelity's 2 s. A boat whose perception stream closed (its process
+    # is gone) is not waited for at all.
+    LOCKSTEP_TIMEOUT_S = 2.0
+    CAMERA_LOCKSTEP_TIMEOUT_S = 60.0
 
     def __init__(self, scenario: Scenario, *, speed_factor: float | None, port_base: int = 14550,
-                 log: RunLog | None = None, lockstep_timeout_s: float = 2.0,
+                 log: RunLog | None = None, lockstep_timeout_s: float | None = None,
                  wait_for_boats: bool = False, startup_timeout_s: float = 60.0,
                  link_outages: dict[int, list[tuple[float, float]]] | None = None):
         self.scenario = scenario
         self.speed_factor = speed_factor
         self.lockstep = speed_factor is None
         self.log = log
-        self.lockstep_timeout_s = lockstep_timeout_s
+        cameras = scenario.sensing.get("fidelity") == "camera"
+        self.lockstep_timeout_s = (lockstep_timeout_s if lockstep_timeout_s is not None
+                                   else self.CAMERA_LOCKSTEP_TIMEOUT_S if cameras else self.LOCKSTEP_TIMEOUT_S)
         self.wait_for_boats = wait_for_boats
         self.startup_timeout_s = startup_timeout_s
         self.link_outages = link_outages or {}
@@ -127,7 +140,8 @@ class SimRunner:
     def _start_perception_servers(self, port_base: int) -> None:
         for boat in self.boats:
             port = perception_port(autopilot_port(port_base, boat.boat_id))
-            boat.perception = PerceptionServer("127.0.0.1", port)
+            # in lockstep a frame's bytes are waited for as long as a boat's answer
+            boat.perception = PerceptionServer("127.0.0.1", port, wait_s=self.lockstep_timeout_s)
 
     def _start_cameras(self, port_base: int) -> None:
         """`camera` fidelity: every boat's rig renders the cube and the other boats."""
@@ -318,12 +332,16 @@ class SimRunner:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 break
-            readable, _, _ = select.select([b.autopilot.fileno() for b in waiting], [], [], remaining)
+            readable, _, _ = select.select([b.autopilot.fileno() for b in waiting], [], [],
+                                           min(remaining, self.PEER_CHECK_S))
             still_waiting = []
             for boat in waiting:
                 if boat.autopilot.fileno() in readable:
                     boat.autopilot.handle_incoming(now_s)
                 if not self._take_answer(boat):
+                    if boat.perception is not None and not readable and boat.perception.peer_gone():
+                        self._detach(boat, "its perception stream closed")
+                        continue
                     still_waiting.append(boat)
                 elif apart:
                     self._advance_boat_through_step(boat, first_step, substeps, read_link=False)
@@ -332,10 +350,7 @@ class SimRunner:
             self.lockstep_timeouts += 1
             boat.missed_steps += 1
             if boat.missed_steps >= self.DETACH_AFTER_MISSED_STEPS:
-                boat.attached = False
-                if self.log:
-                    self.log.event("boat_detached", self.sim_time_s, boat=boat.boat_id,
-                                   reason=f"no answer for {boat.missed_steps} control steps")
+                self._detach(boat, f"no answer for {boat.missed_steps} control steps")
             if apart:
                 self._advance_boat_through_step(boat, first_step, substeps, read_link=True)
         if apart:
@@ -344,6 +359,15 @@ class SimRunner:
         else:
             for _ in range(substeps):
                 self._substep()
+
+    # While waiting for boats, look this often whether a waited-for boat's
+    # perception stream has closed.
+    PEER_CHECK_S = 0.5
+
+    def _detach(self, boat: SimBoat, reason: str) -> None:
+        if boat.attached and self.log:
+            self.log.event("boat_detached", self.sim_time_s, boat=boat.boat_id, reason=reason)
+        boat.attached = False
 
     def _take_answer(self, boat: SimBoat) -> bool:
         """True when the boat has sent a command since the last boundary; it is
@@ -517,7 +541,9 @@ class SimRunner:
                           step_latency_p50_ms=float(np.percentile(latencies, 50)) if latencies else None,
                           step_latency_p99_ms=float(np.percentile(latencies, 99)) if latencies else None,
                           sim_cpu_pct=(100.0 * cpu_s / wall_time_s) if cpu_s is not None and wall_time_s > 0
-                          else None)
+                          else None,
+                          unconfirmed_sends=sum(b.perception.unconfirmed_sends for b in self.boats
+                                                if b.perception is not None))
 
     def close(self) -> None:
         for boat in self.boats:

@@ -74,6 +74,7 @@ def sim_command(args: argparse.Namespace) -> int:
         "sim_time_s": round(summary.sim_time_s, 3), "wall_time_s": round(summary.wall_time_s, 3),
         "rtf": round(summary.rtf, 2), "startup_wall_s": round(summary.startup_wall_s, 3),
         "lockstep_timeouts": summary.lockstep_timeouts,
+        "unconfirmed_sends": summary.unconfirmed_sends,
         # lockstep only: boundary telemetry out -> each boat's command in (wall ms)
         "step_latency_p50_ms": None if summary.step_latency_p50_ms is None else round(summary.step_latency_p50_ms, 3),
         "step_latency_p99_ms": None if summary.step_latency_p99_ms is None else round(summary.step_latency_p99_ms, 3),

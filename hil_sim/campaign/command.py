@@ -136,6 +136,16 @@ def first_bad_group(spec: CampaignSpec, tasks: list[RunTask], out_dir: Path) -> 
     return None
 
 
+def interleaved(tasks: list[RunTask]) -> list[RunTask]:
+    """The groups' runs taken in turn (each group's first seed, then each one's
+    second, ...): a campaign stopped early has seen every group."""
+    by_group: dict[str, list[RunTask]] = {}
+    for task in tasks:
+        by_group.setdefault(task.group, []).append(task)
+    queues = list(by_group.values())
+    return [queue[i] for i in range(max(map(len, queues), default=0)) for queue in queues if i < len(queue)]
+
+
 def _eta(started: float, finished: int, remaining: int) -> str:
     if not finished:
         return "-"
@@ -171,7 +181,7 @@ def run_campaign(spec: CampaignSpec, out_dir: Path, *, scheduler: str | None = N
           f"{'scheduler ' + scheduler if scheduler else f'a LocalCluster of {workers} worker(s)'}",
           file=stream, flush=True)
     client, cluster = _client(scheduler, workers, dashboard)
-    if "dashboard" in client.scheduler_info().get("services", {}):
+    if (dashboard or scheduler) and "dashboard" in client.scheduler_info().get("services", {}):
         print(f"{PROG}: Dask dashboard {client.dashboard_link}", file=stream, flush=True)
     progress = ProgressLine(stream=stream)
     started = time.monotonic()
@@ -179,7 +189,8 @@ def run_campaign(spec: CampaignSpec, out_dir: Path, *, scheduler: str | None = N
     interrupted = False
     from hil_sim.campaign.run_task import execute_run
     futures = {client.submit(execute_run, task, port_base, str(out_dir), key=f"run-{task.group}-seed-{task.seed}-"
-                             f"{os.getpid()}-{started:.0f}", pure=False, retries=1): task for task in todo}
+                             f"{os.getpid()}-{started:.0f}", pure=False, retries=1): task
+               for task in interleaved(todo)}
     try:
         for future in as_completed(futures):
             task = futures[future]

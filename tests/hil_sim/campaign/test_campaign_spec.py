@@ -77,3 +77,10 @@ def test_percentile_interpolates():
     assert percentile([], 50) is None
     assert percentile([1.0, 2.0, 3.0, 4.0], 50) == 2.5
     assert percentile([3.0, 1.0, 2.0], 100) == 3.0
+
+
+def test_runs_are_handed_out_group_by_group_in_turn(tmp_path):
+    from hil_sim.campaign.command import interleaved
+    path = write(tmp_path, "groups:\n  - {name: a, scenario: line, seeds: 1-3}\n  - {name: b, scenario: line, seeds: [7]}\n")
+    order = [t.run_id for t in interleaved(load_campaign(path).tasks(tmp_path))]
+    assert order == ["a/seed-1", "b/seed-7", "a/seed-2", "a/seed-3"]

@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import sys
 import time
 from pathlib import Path
@@ -63,7 +64,15 @@ def add_campaign_command(subparsers) -> None:
                         help="LocalCluster dashboard address ('' for none; default 127.0.0.1:8787)")
 
 
+def _interrupt(signum, _frame):
+    raise KeyboardInterrupt
+
+
 def _run(args: argparse.Namespace) -> int:
+    # explicit, so a campaign started in the background (where SIGINT may be
+    # ignored) or stopped with SIGTERM still ends its runs and keeps its rows
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         spec = load_campaign(args.spec)
     except CampaignSpecError as exc:

@@ -59,15 +59,31 @@ class Avoidance:
     mode: str                  # clear | deflected | blocked | escape
 
 
+def surge_lag_s(params: ControlParams) -> float:
+    """The lag of the speed behind a falling limit, which the braking envelope holds back."""
+    return params.speed_time_constant_s if params.surge_model else 0.0
+
+
+def closed_radius_m(params: ControlParams) -> float:
+    """Within this distance of a boat, no speed towards it fits the braking envelope:
+    the keep-out radius plus the gap the surge lag eats (decel * lag^2)."""
+    return params.avoid_radius_m + params.brake_decel_mps2 * surge_lag_s(params) ** 2
+
+
 def collision_cones(obstacles: tuple[Obstacle, ...], params: ControlParams) -> tuple[Cone, ...]:
     """A cone for every obstacle within detect_radius_m: half-angle asin(avoid / d),
-    90 deg once d <= avoid_radius_m."""
+    90 deg once d <= closed_radius_m. Inside that radius the braking envelope stops
+    every direction that closes on the boat, not only those that would hit it: a
+    narrower cone would let the deflection pick a direction the envelope then
+    brakes to nought, and a boat deflected at speed zero is never blocked, so it
+    never escapes."""
     cones = []
+    closed = closed_radius_m(params)
     for o in obstacles:
         dist = o.distance_m
         if dist >= params.detect_radius_m:
             continue
-        half = HALF_PI if dist <= params.avoid_radius_m else math.asin(params.avoid_radius_m / dist)
+        half = HALF_PI if dist <= closed else math.asin(params.avoid_radius_m / dist)
         cones.append(Cone(o.bearing_rad, half))
     return tuple(cones)
 
@@ -189,7 +205,7 @@ def braking_speed_limit(direction_rad: float, around: Surroundings, params: Cont
     limit = math.inf
     # With the mission's surge model, the speed follows a falling limit with its time
     # constant: it overshoots the envelope by about decel * lag, so that much is held back.
-    lag = params.speed_time_constant_s if params.surge_model else 0.0
+    lag = surge_lag_s(params)
     for o in around.obstacles:
         closing = math.cos(o.bearing_rad - direction_rad)
         if closing <= 1e-9:

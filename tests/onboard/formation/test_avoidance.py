@@ -125,3 +125,31 @@ def test_braking_envelope_allows_for_the_surge_models_lag():
     assert braking_speed_limit(0.0, around({7: (2.4, 0.0)}, modelled), modelled) == \
         pytest.approx(math.sqrt(0.25) - 0.25 * 0.5)
     assert braking_speed_limit(0.0, around({7: (1.45, 0.0)}, modelled), modelled) == 0.0
+
+
+# The bay's surge model (the formation scenarios' control overrides)
+BAY = ControlParams(surge_drag_linear_per_s=0.1818, surge_drag_quadratic_per_m=0.2909, thrust_lag_s=0.235)
+
+
+def test_within_the_braking_envelopes_reach_the_whole_half_plane_towards_a_boat_is_closed():
+    closed = BAY.avoid_radius_m + BAY.brake_decel_mps2 * BAY.speed_time_constant_s ** 2
+    just_inside, just_outside = around({9: (closed - 0.01, 0.0)}, BAY), around({9: (closed + 0.01, 0.0)}, BAY)
+    assert just_inside.cones[0].half_angle_rad == math.pi / 2
+    assert just_outside.cones[0].half_angle_rad == pytest.approx(math.asin(BAY.avoid_radius_m / (closed + 0.01)))
+    # what the wider cone closes is what the envelope brakes to nought
+    assert braking_speed_limit(math.radians(80), just_inside, BAY) == 0.0
+    # with no surge model there is no lag, and the cone is the keep-out's
+    assert around({9: (1.45, 0.0)}, PARAMS).cones[0].half_angle_rad == pytest.approx(math.asin(1.4 / 1.45))
+
+
+def test_a_boat_next_to_a_close_boat_is_deflected_where_it_can_move_not_at_speed_zero():
+    # grid-3x3 seed 2 at 100 s: boat 7 wants its place beyond boat 9 (1.46 m off its
+    # port quarter). The keep-out cone's edge left it a direction the braking
+    # envelope stopped, and it sat "deflected" at speed 0 (so never blocked, never
+    # escaping) for three minutes
+    s = around({3: (7.514, 2.568), 5: (4.61, -0.604), 6: (4.39, 2.379), 8: (1.951, -1.174),
+                9: (-0.707, -1.277)}, BAY)
+    wanted = (0.3 * math.cos(math.radians(-100)), 0.3 * math.sin(math.radians(-100)))
+    out = avoid_collisions(wanted, s, BAY)
+    assert out.mode == "deflected"
+    assert math.hypot(*limit_for_braking(out.velocity_body, s, BAY)) == pytest.approx(0.3)

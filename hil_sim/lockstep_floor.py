@@ -38,6 +38,7 @@ STREAM_RATE_HZ = 10.0          # the formation scenarios' autopilot.stream_rate_
 MONITOR_RATE_HZ = 2.0          # the boat's default autopilot.monitor_rate_hz
 STARTUP_TIMEOUT_S = 60.0
 ANSWER_TIMEOUT_S = 2.0
+READY = "floor: ready"
 
 
 def run_floor_sim(boats: int, duration_s: float, port_base: int) -> dict:
@@ -48,6 +49,7 @@ def run_floor_sim(boats: int, duration_s: float, port_base: int) -> dict:
                   for i in range(1, boats + 1)]
     still = VehicleTruth(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     fds = [a.fileno() for a in autopilots]
+    print(READY, flush=True)            # bound: the boats may talk
     waited_since = time.monotonic()
     while any(a.companion_message_count == 0 for a in autopilots):    # every boat said hello
         if time.monotonic() - waited_since > STARTUP_TIMEOUT_S:
@@ -118,21 +120,29 @@ def run_floor_boat(boat_id: int, port_base: int) -> None:
         send(mavlink2.MAVLink_command_long_message(boat_id, 1, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                                                    msg_id, int(round(1e6 / rate_hz)), 0, 0, 0, 0, 0))
 
-    heartbeat()
-    for msg_id in STREAMS:
-        attitude = msg_id == mavlink2.MAVLINK_MSG_ID_ATTITUDE     # what a formation tick reads
-        interval(msg_id, STREAM_RATE_HZ if attitude else MONITOR_RATE_HZ)
-    for msg_id in SLOW_STREAMS:
-        interval(msg_id, 1.0)
-    sock.settimeout(10.0)
+    def hello() -> None:
+        heartbeat()
+        for msg_id in STREAMS:
+            attitude = msg_id == mavlink2.MAVLINK_MSG_ID_ATTITUDE     # what a formation tick reads
+            interval(msg_id, STREAM_RATE_HZ if attitude else MONITOR_RATE_HZ)
+        for msg_id in SLOW_STREAMS:
+            interval(msg_id, 1.0)
+
+    hello()
     last_tick = last_beat_s = -1
     neutral = [1500, 0, 1500, 0, 0, 0, 0, 0] + [0] * 10
     period_ms = round(CONTROL_PERIOD_S * 1000)
+    heard = False
     while True:
+        sock.settimeout(10.0 if heard else 1.0)
         try:
             data = sock.recv(65536)
         except (socket.timeout, ConnectionRefusedError):
-            return                      # the floor simulator is done
+            if heard:
+                return                  # the floor simulator is done
+            hello()                     # not heard yet: say hello again
+            continue
+        heard = True
         for message in mav.parse_buffer(data) or ():
             if message.get_type() != "ATTITUDE" or message.time_boot_ms // period_ms <= last_tick:
                 continue
@@ -149,7 +159,9 @@ def measure_floor(boats: int, duration_s: float, port_base: int) -> dict:
     module = [sys.executable, "-m", "hil_sim.lockstep_floor"]
     sim = subprocess.Popen([*module, "sim", "--boats", str(boats), "--duration", str(duration_s),
                             "--port-base", str(port_base)], stdout=subprocess.PIPE, text=True, env=env)
-    time.sleep(0.5)                     # its sockets are bound before the boats talk to them
+    if sim.stdout.readline().strip() != READY:
+        sim.wait()
+        raise RuntimeError(f"the lockstep floor with {boats} boats did not start (exit {sim.returncode})")
     boat_processes = [subprocess.Popen([*module, "boat", "--boat-id", str(i), "--port-base", str(port_base)],
                                        stdout=subprocess.DEVNULL, env=env) for i in range(1, boats + 1)]
     try:

@@ -104,6 +104,9 @@ def run_row(task: RunTask, status: str, reason: str, metrics: dict[str, Any], *,
     row["passed"] = passed
     if status == "ok":
         row["reason"] = why
+    if row.get("lockstep_kept") is False:
+        row["reason"] += (f"; lockstep broken ({timeouts} timeouts, {unconfirmed or 0} unconfirmed sends): "
+                          "not a function of its seed")
     return row
 
 

@@ -84,3 +84,17 @@ def test_runs_are_handed_out_group_by_group_in_turn(tmp_path):
     path = write(tmp_path, "groups:\n  - {name: a, scenario: line, seeds: 1-3}\n  - {name: b, scenario: line, seeds: [7]}\n")
     order = [t.run_id for t in interleaved(load_campaign(path).tasks(tmp_path))]
     assert order == ["a/seed-1", "b/seed-7", "a/seed-2", "a/seed-3"]
+
+
+def test_a_row_whose_run_broke_lockstep_says_so():
+    from hil_sim.campaign.run_task import run_row
+    from hil_sim.campaign.spec import RunTask
+    task = RunTask(group="cam", scenario="raft-2x3", seed=4, fidelity="camera", overrides={}, time_limit_s=60.0,
+                   e_t_limit_s=None, run_dir="/nowhere", keep_run_folder=False, workdir="/")
+    metrics = {"converged": True, "ended_by": "converged", "e_t_s": 50.0, "e_f_final_m": 0.05,
+               "min_separation_m": 0.3, "collisions": 0, "lockstep_timeouts": 6, "unconfirmed_sends": 0}
+    row = run_row(task, "ok", "", metrics, run_wall_s=1.0, port_base=20000, attempt=1)
+    assert row["passed"] and row["lockstep_kept"] is False
+    assert row["reason"].endswith("lockstep broken (6 timeouts, 0 unconfirmed sends): not a function of its seed")
+    kept = run_row(task, "ok", "", metrics | {"lockstep_timeouts": 0}, run_wall_s=1.0, port_base=20000, attempt=1)
+    assert kept["lockstep_kept"] is True and "lockstep" not in kept["reason"]

@@ -40,11 +40,32 @@ def _unsent_bytes(sock: socket.socket) -> int:
         return 0
 
 
+def _peer_closed(sock: socket.socket) -> bool:
+    """Whether the peer has closed its end: the socket reads as end-of-stream
+    (boats send nothing on it) or is in error."""
+    try:
+        readable, _, _ = select.select([sock], [], [], 0.0)
+        return bool(readable) and sock.recv(1, socket.MSG_PEEK) == b""
+    except (OSError, ValueError):
+        return True
+
+
+# While waiting for a send queue to empty, look this often whether the peer is gone.
+_PEER_CHECK_S = 0.1
+
+
 def _wait_until_taken(sock: socket.socket, deadline: float) -> bool:
-    """Wait until the peer has every byte sent so far (False at the deadline)."""
+    """Wait until the peer has every byte sent so far (False at the deadline, or
+    as soon as the peer is gone: its bytes will never be taken)."""
+    next_check = time.monotonic() + _PEER_CHECK_S
     while _unsent_bytes(sock) > 0:
-        if time.monotonic() >= deadline:
+        now = time.monotonic()
+        if now >= deadline:
             return False
+        if now >= next_check:
+            if _peer_closed(sock):
+                return False
+            next_check = now + _PEER_CHECK_S
         time.sleep(_QUEUE_POLL_S)
     return True
 
@@ -129,14 +150,7 @@ class PerceptionServer:
     def peer_gone(self) -> bool:
         """Whether a boat that was connected has closed its end (its process
         exited): its socket reads as end-of-stream. Boats send nothing on it."""
-        for client, _ in self._clients:
-            try:
-                readable, _, _ = select.select([client], [], [], 0.0)
-                if readable and client.recv(1, socket.MSG_PEEK) == b"":
-                    return True
-            except (OSError, ValueError):
-                return True
-        return False
+        return any(_peer_closed(client) for client, _ in self._clients)
 
     def close(self) -> None:
         for client, _ in self._clients:

@@ -141,7 +141,8 @@ class SimRunner:
         for boat in self.boats:
             port = perception_port(autopilot_port(port_base, boat.boat_id))
             # in lockstep a frame's bytes are waited for as long as a boat's answer
-            boat.perception = PerceptionServer("127.0.0.1", port, wait_s=self.lockstep_timeout_s)
+            wait_s = self.lockstep_timeout_s if self.lockstep else self.LOCKSTEP_TIMEOUT_S
+            boat.perception = PerceptionServer("127.0.0.1", port, wait_s=wait_s)
 
     def _start_cameras(self, port_base: int) -> None:
         """`camera` fidelity: every boat's rig renders the cube and the other boats."""

@@ -26,6 +26,7 @@ from onboard.cli import add_command
 SESSIONS = "sessions.jsonl"
 SPEC_COPY = "campaign.yaml"
 DEFAULT_PORT_BASE = 20000
+SUMMARY_EVERY_S = 300.0        # a long campaign's summary.md is at most this old
 PROG = "scarab campaign"
 
 
@@ -193,7 +194,7 @@ def run_campaign(spec: CampaignSpec, out_dir: Path, *, scheduler: str | None = N
     if (dashboard or scheduler) and "dashboard" in client.scheduler_info().get("services", {}):
         print(f"{PROG}: Dask dashboard {client.dashboard_link}", file=stream, flush=True)
     progress = ProgressLine(stream=stream)
-    started = time.monotonic()
+    started = summarised = time.monotonic()
     finished = failures = 0
     interrupted = False
     from hil_sim.campaign.run_task import execute_run
@@ -212,8 +213,12 @@ def run_campaign(spec: CampaignSpec, out_dir: Path, *, scheduler: str | None = N
             append_row(out_dir, row)
             finished += 1
             failures += not row.get("passed")
-            write_runs_csv(out_dir, [r for rows in ordered_rows(spec, tasks, read_rows(out_dir)).values()
-                                     for r in rows])
+            if time.monotonic() - summarised >= SUMMARY_EVERY_S:
+                write_results(spec, tasks, out_dir)
+                summarised = time.monotonic()
+            else:
+                write_runs_csv(out_dir, [r for rows in ordered_rows(spec, tasks, read_rows(out_dir)).values()
+                                         for r in rows])
             progress.update(f"{PROG}: {finished}/{len(todo)} runs done, {failures} not passed, "
                             f"ETA {_eta(started, finished, len(todo) - finished)}; last {task.run_id}: "
                             f"{row.get('status')}, {row.get('reason')}", force=True)

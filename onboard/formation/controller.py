@@ -24,7 +24,7 @@ from onboard.formation.law import (CompassIntegral, cruise_through_fit, formatio
                                    loose_scale, oriented_fit, saturate)
 from onboard.formation.observations import clean_observations
 from onboard.formation.params import AgentGains, ControlParams
-from onboard.formation.search import Search
+from onboard.formation.search import Search, near_ghosts
 
 
 def join_velocity(around: Surroundings, params: ControlParams) -> tuple[float, float] | None:
@@ -119,7 +119,8 @@ class FormationController:
         coverage = self.coverage(now_s)
         common = self._coverage_fade(coverage)       # share of the cruise and push that applies
         search = self._search.push(seen, self.gains.gains, coverage, now_s, heading_rad, speed_mps)
-        around = surroundings(self._obstacles.recall(seen, now_s), p)
+        recalled = self._obstacles.recall(seen, now_s)
+        around = surroundings(recalled | near_ghosts(self._search.memory, recalled, p, now_s, heading_rad), p)
         command, integrate = self._arbitrate(law, used, common, search, around, heading_rad, now_s)
         self.integral.accumulate(law, heading_rad, now_s, active=integrate)
         return command

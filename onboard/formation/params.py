@@ -55,6 +55,10 @@ class ControlParams:
     search_arrive_m: float = 5.0
     search_memory_s: float = 300.0
     obstacle_hold_s: float = 0.3      # a boat that drops out of view still counts for avoidance
+    # A boat lost from view within detect_radius_m (a neighbour too close, or across
+    # two cameras' edges) still counts for avoidance this long, where the boat's own
+    # dead-reckoned travel says it is (docs/formation.md, "Near memory"); 0: off.
+    near_hold_s: float = 3.0
     # Stern first (0: never): a velocity behind the beam and at most this fast is made
     # by backing along it instead of turning round; the switch has this hysteresis.
     reverse_speed_mps: float = 0.3
@@ -115,7 +119,7 @@ class ControlParams:
                      "cruise_fit_zero_m", "heading_correction_weight", "surge_drag_linear_per_s",
                      "distance_neighbours_ref", "coverage_window_s", "join_standoff_m",
                      "join_ramp_m", "search_speed_mps", "search_after_s", "search_arrive_m",
-                     "search_memory_s",
+                     "search_memory_s", "near_hold_s",
                      "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):

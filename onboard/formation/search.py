@@ -5,7 +5,9 @@ A vision-only boat that loses sight of most of its row has nothing in its
 measurements that says where the others went. What it does have is its memory:
 where, in its own compass frame, it last saw each boat, and its own travel since
 (`NeighbourMemory`). `Search` turns that memory into a push toward the missing
-boats while the boat sees too little of its row.
+boats while the boat sees too little of its row; `near_ghosts` reads the same
+memory for the boats just lost from view close by, which avoidance keeps
+counting.
 
 Dead reckoning: the boat's travel is its speed through the water along the bow
 (the formation mission's surge model, or the speed it asked for) turned by its
@@ -27,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Collection, Iterable
 
 from onboard.formation.frames import body_to_compass, compass_to_body
-from onboard.formation.observations import Observations
+from onboard.formation.observations import Observation, Observations
 from onboard.formation.params import ControlParams
 
 
@@ -63,11 +65,29 @@ class NeighbourMemory:
             self._offset_m.pop(j, None)
             self._seen_s.pop(j, None)
 
+    def lost_near(self, now_s: float, after_s: float, within_s: float, radius_m: float) -> dict[int, complex]:
+        """The offsets (compass frame, m) of the boats last seen more than after_s but at
+        most within_s ago, and remembered within radius_m."""
+        return {j: self._offset_m[j] for j, t in self._seen_s.items()
+                if after_s < now_s - t <= within_s and abs(self._offset_m[j]) < radius_m}
+
     def missing(self, now_s: float, window_s: float, max_age_s: float) -> dict[int, complex]:
         """The offsets (compass frame, m) of the boats last seen more than window_s but at
         most max_age_s ago (older sightings are forgotten)."""
         self.forget([j for j, t in self._seen_s.items() if now_s - t > max_age_s])
         return {j: self._offset_m[j] for j, t in self._seen_s.items() if now_s - t > window_s}
+
+
+def near_ghosts(memory: NeighbourMemory, in_view: Collection[int], params: ControlParams, now_s: float,
+                heading_rad: float | None) -> dict[int, Observation]:
+    """Boats lost from view within detect_radius_m in the last near_hold_s (after
+    obstacle_hold_s, which holds them as they were), where the boat's own travel since
+    puts them, body frame: they cannot have gone far, and a boat that drives where
+    it last saw one hits it. Not those in in_view; none without a heading."""
+    if params.near_hold_s <= 0.0 or heading_rad is None or not math.isfinite(heading_rad):
+        return {}
+    lost = memory.lost_near(now_s, params.obstacle_hold_s, params.near_hold_s, params.detect_radius_m)
+    return {j: Observation(*compass_to_body(c, heading_rad)) for j, c in lost.items() if j not in in_view}
 
 
 @dataclass
@@ -87,10 +107,12 @@ class Search:
         it for search_after_s, or remembers none of the missing ones; None too without
         a heading (speed_mps None counts as 0). Keeps the memory up to date either way."""
         p = self.params
-        if p.search_speed_mps <= 0.0 or heading_rad is None or not math.isfinite(heading_rad):
+        if heading_rad is None or not math.isfinite(heading_rad):
             return None
         self.memory.travel(0.0 if speed_mps is None else speed_mps, heading_rad, now_s)
         self.memory.observe(observations, heading_rad, now_s)
+        if p.search_speed_mps <= 0.0:
+            return None
         if coverage >= p.search_coverage:
             self._lost_since_s = None
             return None

@@ -134,6 +134,25 @@ def test_a_boat_that_blinks_out_still_blocks(design_for):
         == "deflected"
 
 
+def test_a_close_boat_lost_from_view_still_blocks_where_dead_reckoning_puts_it(design_for):
+    """Near memory: boats within detect_radius_m that vanish (too close for the
+    cameras, or across two cameras' edges) still count for near_hold_s, with a
+    heading to carry them in; beyond it they are gone."""
+    gains = AgentGains(3, {7: 0.5 + 0j}, {7: 0.5})
+    params = ControlParams(distance_gain_mps=0.0)
+    controller = FormationController(gains, params)
+    close = {7: (2.0, 0.0), 8: (0.0, 1.5), 9: (0.0, -1.5)}
+    assert controller.step(close, 0.0, heading_rad=0.4, speed_mps=0.0).mode == "blocked"
+    later = 0.1 + params.obstacle_hold_s + 0.05
+    assert controller.step({7: (2.0, 0.0)}, later, heading_rad=0.4, speed_mps=0.0).mode == "blocked"
+    # the boat has turned by 90 deg to starboard: 8, on its beam, is now dead astern
+    # in its body frame, 9 dead ahead, where it would drive
+    turned = controller.step({7: (0.0, -2.0)}, later + 0.1, heading_rad=0.4 + math.pi / 2, speed_mps=0.0)
+    assert turned.mode == "blocked"
+    gone = params.near_hold_s + 0.2
+    assert controller.step({7: (2.0, 0.0)}, gone, heading_rad=0.4, speed_mps=0.0).mode == "deflected"
+
+
 def test_a_boat_holding_still_moves_off_from_an_intruder():
     """Below the deadband with a boat inside the keep-out alongside: separating, away
     from it, instead of drifting into it."""

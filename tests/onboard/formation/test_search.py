@@ -157,3 +157,15 @@ def test_a_boat_that_never_saw_its_row_searches_for_the_boats_it_lost(design_for
         t += 0.1
     assert command.mode == "search"
     assert np.angle(complex(*command.velocity_body) / complex(22.0, 0.0)) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_memory_names_the_boats_lost_near_in_a_window():
+    from onboard.formation.observations import Observation
+    memory = NeighbourMemory()
+    memory.observe({1: Observation(1.5, 0.0), 2: Observation(10.0, 0.0)}, 0.0, 0.0)
+    memory.observe({3: Observation(0.0, 1.0)}, 0.0, 1.0)
+    assert memory.lost_near(1.2, 0.3, 3.0, 2.2) == {1: 1.5 + 0j}          # 2 too far, 3 too recent
+    memory.travel(1.0, 0.0, 1.2)
+    memory.travel(1.0, 0.0, 1.7)                                           # 0.5 m ahead since
+    assert memory.lost_near(1.7, 0.3, 3.0, 2.2) == {1: pytest.approx(1.0 + 0j), 3: 0.0 + 1.0j - 0.5}
+    assert memory.lost_near(3.5, 0.3, 3.0, 2.2) == {3: 1j - 0.5}           # 1 lost over 3 s ago

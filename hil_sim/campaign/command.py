@@ -198,9 +198,10 @@ def run_campaign(spec: CampaignSpec, out_dir: Path, *, scheduler: str | None = N
     finished = failures = 0
     interrupted = False
     from hil_sim.campaign.run_task import execute_run
+    # the scheduler hands out runs by priority (higher first), not by submission
     futures = {client.submit(execute_run, task, port_base, str(out_dir), key=f"run-{task.group}-seed-{task.seed}-"
-                             f"{os.getpid()}-{started:.0f}", pure=False, retries=1): task
-               for task in interleaved(todo)}
+                             f"{os.getpid()}-{started:.0f}", pure=False, retries=1, priority=-index): task
+               for index, task in enumerate(interleaved(todo))}
     try:
         for future in as_completed(futures):
             task = futures[future]

@@ -151,7 +151,10 @@ def test_ctrl_c_then_the_same_command_finishes_only_what_was_missing(tmp_path):
 def test_a_run_past_its_time_limit_is_killed_whole_and_reported(tmp_path):
     spec_path = tmp_path / "slow.yaml"
     spec_path.write_text(f"groups:\n  - name: slow\n    scenario: {REPO / 'tests/data/formation-triangle.yaml'}\n"
-                         "    seeds: [3]\n    time_limit_s: 6\n")
+                         "    seeds: [3]\n    time_limit_s: 6\n"
+                         # a run that cannot end on its own within the limit on any machine:
+                         # a day of sim time, ended only by its duration
+                         "    overrides: {duration_s: 86400, end: {when: duration}}\n")
     out = tmp_path / "out"
     out.mkdir()
     started = time.monotonic()

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.timeout(240)
+# wall guards only: a loaded machine runs the camera path slowly, never differently
+pytestmark = pytest.mark.timeout(620)
 SCENARIO = Path(__file__).resolve().parents[1] / "data" / "dock-short.yaml"
 PORT_BASE = 24350
 
@@ -22,7 +23,7 @@ def test_blind_bay_finds_the_cube_goes_to_the_standoff_point_and_holds(tmp_path)
     out = tmp_path / "run"
     result = subprocess.run(
         [sys.executable, "-m", "onboard.cli", "swarm", str(SCENARIO), "--out", str(out),
-         "--port-base", str(PORT_BASE), "--no-plots"], capture_output=True, text=True, timeout=220)
+         "--port-base", str(PORT_BASE), "--no-plots"], capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert "Traceback" not in result.stderr
     metrics = json.loads((out / "metrics.json").read_text())

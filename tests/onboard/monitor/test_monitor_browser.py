@@ -108,6 +108,9 @@ def test_the_page_watches_holds_and_resumes_a_six_boat_swarm_and_replays_it(tmp_
         pressed = _press(driver, "cmd-hold")
         wait_until(lambda: all(t.get_attribute("data-held") == "true" and t.get_attribute("data-throttle") == "0"
                                for t in _tiles(driver).values()), 5, "every tile held, throttle 0")
+        # the boat's log is flushed at least every second: wait for a tick past the press
+        wait_until(lambda: any(r.get("type") == "tick" and r["wall_s"] > pressed
+                               for r in read_jsonl(out / "boat-1.jsonl")[-50:]), 10, "boat 1's log past the press")
         hold_t = _sim_time_at(out, pressed)
         wait_until(lambda: any(r.get("t", 0) >= hold_t + 2.0 for r in read_jsonl(out / "sim.jsonl")[-20:]),
                    20, "the simulator two seconds past the hold")

@@ -110,10 +110,14 @@ def _read_sessions(out_dir: Path) -> list[dict[str, Any]]:
     return sessions
 
 
-def write_results(spec: CampaignSpec, tasks: list[RunTask], out_dir: Path) -> Path:
+def write_results(spec: CampaignSpec, tasks: list[RunTask], out_dir: Path,
+                  running_session: dict[str, Any] | None = None) -> Path:
+    """runs.csv and summary.md; `running_session` is the invocation still under
+    way (not yet in sessions.jsonl), so a summary written mid-campaign has a rate."""
     rows_by_group = ordered_rows(spec, tasks, read_rows(out_dir))
     write_runs_csv(out_dir, [r for rows in rows_by_group.values() for r in rows])
-    return write_summary(out_dir, spec, rows_by_group, _read_sessions(out_dir))
+    sessions = _read_sessions(out_dir) + ([running_session] if running_session else [])
+    return write_summary(out_dir, spec, rows_by_group, sessions)
 
 
 def _client(scheduler: str | None, workers: int, dashboard: str):
@@ -215,7 +219,8 @@ def run_campaign(spec: CampaignSpec, out_dir: Path, *, scheduler: str | None = N
             finished += 1
             failures += not row.get("passed")
             if time.monotonic() - summarised >= SUMMARY_EVERY_S:
-                write_results(spec, tasks, out_dir)
+                write_results(spec, tasks, out_dir, {"wall_s": time.monotonic() - started, "runs": finished,
+                                                     "workers": None if scheduler else workers})
                 summarised = time.monotonic()
             else:
                 write_runs_csv(out_dir, [r for rows in ordered_rows(spec, tasks, read_rows(out_dir)).values()

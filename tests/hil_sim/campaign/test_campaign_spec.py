@@ -98,3 +98,16 @@ def test_a_row_whose_run_broke_lockstep_says_so():
     assert row["reason"].endswith("lockstep broken (6 timeouts, 0 unconfirmed sends): not a function of its seed")
     kept = run_row(task, "ok", "", metrics | {"lockstep_timeouts": 0}, run_wall_s=1.0, port_base=20000, attempt=1)
     assert kept["lockstep_kept"] is True and "lockstep" not in kept["reason"]
+
+
+def test_a_summary_written_mid_campaign_counts_the_invocation_under_way(tmp_path):
+    from hil_sim.campaign.command import write_results
+    from hil_sim.campaign.results import append_row
+    spec = load_campaign(write(tmp_path, "groups:\n  - {name: a, scenario: line, seeds: 1-4}\n"))
+    out = tmp_path / "out"
+    out.mkdir()
+    for seed in (1, 2):
+        append_row(out, {"group": "a", "scenario": "line", "seed": seed, "fidelity": "sensor", "status": "ok",
+                         "passed": True, "reason": "completed", "run_dir": None})
+    summary = write_results(spec, spec.tasks(tmp_path), out, {"wall_s": 1800.0, "runs": 2, "workers": 1}).read_text()
+    assert "2 of 4 runs done" in summary and "Throughput: 4.0 runs per hour on 1 worker(s)" in summary

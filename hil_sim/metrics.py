@@ -80,6 +80,7 @@ def formation_figures(scenario: Scenario, steps: list[dict[str, Any]]) -> dict[s
         tracker.update(frame)
     e_t = convergence_time_s(times, e_f, tolerance, step_s=scenario.control_period_s)
     final = e_f[-1]
+    obstacles = obstacle_figures(scenario.obstacles, positions, hull_radius) if scenario.obstacles else {}
     return {
         "converged": e_t is not None and final < tolerance,
         "e_t_s": None if e_t is None else round(e_t, 2),
@@ -89,7 +90,31 @@ def formation_figures(scenario: Scenario, steps: list[dict[str, Any]]) -> dict[s
         "min_separation_m": round(tracker.min_separation_m, 3),
         "hull_radius_m": hull_radius,
         "collisions": tracker.collisions,
+        **obstacles,
     }
+
+
+def obstacle_figures(obstacles, positions, hull_radius_m: float) -> dict[str, Any]:
+    """obstacle_contacts: onsets of a hull's circle overlapping an obstacle, per boat and
+    obstacle; min_obstacle_distance_m: the smallest gap between a hull's circle and an
+    obstacle's edge over the run (negative: on it), like min_separation_m between hulls."""
+    contacts = 0
+    smallest = math.inf
+    touching: set[tuple[int, int]] = set()
+    for frame in positions:
+        for k, (north, east) in enumerate(frame):
+            for o in obstacles:
+                gap = o.nearest(float(north), float(east)).signed_distance_m - hull_radius_m
+                smallest = min(smallest, gap)
+                key = (k, o.obstacle_id)
+                if gap < 0.0:
+                    if key not in touching:
+                        contacts += 1
+                        touching.add(key)
+                else:
+                    touching.discard(key)
+    return {"obstacle_contacts": contacts,
+            "min_obstacle_distance_m": None if smallest == math.inf else round(smallest, 3)}
 
 
 def _output_modes(scenario: Scenario, out_dir: Path) -> list[str]:

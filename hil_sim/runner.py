@@ -165,6 +165,8 @@ class SimRunner:
         spec = camera_rig_spec(self.scenario.sensing)
         self._frame_latency_s = spec.frame_latency_s
         self._cube = cube_placement(self.scenario.cube)
+        from hil_sim.camera.scene import obstacle_patches
+        self._obstacle_patches = obstacle_patches(self.scenario.obstacles)
         for index, boat in enumerate(self.boats):
             boat.camera_rig = make_rig(spec, boat.boat_id, seed=self.scenario.seed * 1000 + 500 + index)
         self._start_perception_servers(port_base)
@@ -178,7 +180,7 @@ class SimRunner:
             if not boat.camera_rig.due(self.sim_time_s):
                 continue
             if objects is None:            # one scene per instant, shared by every rig
-                objects = scene_objects(truths, self._cube)
+                objects = scene_objects(truths, self._cube, patches=self._obstacle_patches)
             for header, payload in boat.camera_rig.capture_due(self.sim_time_s, truths, self._cube, objects):
                 boat.perception_queue.append((self.sim_time_s + self._frame_latency_s - 1e-9, header, payload))
 
@@ -284,9 +286,14 @@ class SimRunner:
         east = np.array([b.truth.east_m for b in self.boats])
         heading = np.array([b.truth.heading_rad for b in self.boats])
         records = self.relative_sensor.observe(self.sim_time_s, ids, north, east, heading)
+        hazards = {}
+        if self.scenario.obstacles:
+            hazards = self.relative_sensor.observe_obstacles(self.sim_time_s, ids, north, east, heading,
+                                                             self.scenario.obstacles)
         deliver_at = self.sim_time_s + self.relative_sensor.config.latency_s - 1e-9
         for boat in self.boats:
-            header = observations_header_json(round(self.sim_time_s * 1000), records[boat.boat_id])
+            header = observations_header_json(round(self.sim_time_s * 1000), records[boat.boat_id],
+                                              hazards.get(boat.boat_id))
             boat.perception_queue.append((deliver_at, header, b""))
             if self.relative_sensor.config.latency_s <= 0:
                 self._deliver_perception(boat, self.sim_time_s)

@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from hil_sim.obstacles import Obstacle, ObstacleError, nearest_obstacle_distance_m, obstacles_from_list
 from hil_sim.physics.environment import EnvironmentConfigError, environment_config_from_mapping
 from hil_sim.sensing.relative_sensor import SensingConfigError, relative_sensor_config_from_mapping
 
@@ -86,6 +87,8 @@ class Scenario:
     fleet: Fleet | None = None
     # the docking cube's pose (`north_m`, `east_m`, `heading_deg`, `height_m`); {} = none
     cube: dict[str, Any] = field(default_factory=dict)
+    # sandbars and point hazards (hil_sim/obstacles.py), world NED
+    obstacles: tuple[Obstacle, ...] = ()
 
     @property
     def physics_dt_s(self) -> float:
@@ -237,10 +240,14 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
     if (not isinstance(world_offset, list) or len(world_offset) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in world_offset)):
         raise top.error("world_offset_ned_m", f"expected [north_m, east_m], got {world_offset!r}")
+    try:
+        obstacles = obstacles_from_list(top._get("obstacles", None, False))
+    except ObstacleError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
     fleet = None
     run_seed = scenario_seed if seed is None else seed
     if "fleet" in top.data:
-        fleet, boats = _fleet_boats(top.child("fleet"), shared_boat_config, run_seed)
+        fleet, boats = _fleet_boats(top.child("fleet"), shared_boat_config, run_seed, obstacles)
         if "boats" in top.data:
             raise top.error("boats", "give either fleet or boats, not both")
     else:
@@ -249,6 +256,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
         # the whole world moves; nothing on a boat may notice
         boats = [replace(b, start=BoatStart(b.start.north_m + world_offset[0], b.start.east_m + world_offset[1],
                                             b.start.heading_rad)) for b in boats]
+        obstacles = tuple(o.moved(world_offset[0], world_offset[1]) for o in obstacles)
     ids = [b.boat_id for b in boats]
     if len(set(ids)) != len(ids):
         raise top.error("boats", f"boat ids must be unique, got {ids}")
@@ -259,7 +267,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
         physics_rate_hz=physics_rate_hz, control_period_s=control_period_s,
         home_lat_deg=home_lat, home_lon_deg=home_lon, home_alt_m=home_alt,
         environment=environment, boats=tuple(boats), end=end_condition, metrics=metrics,
-        sensing=sensing, fleet=fleet, cube=cube)
+        sensing=sensing, fleet=fleet, cube=cube, obstacles=obstacles)
 
 
 def _listed_boats(top: "_Reader", path: Path, shared_boat_config: dict[str, Any]) -> list[BoatSpec]:
@@ -297,10 +305,11 @@ def _params_file(text: str, scenario_path: Path) -> str | None:
     return str(given if given.is_absolute() else Path(scenario_path).parent / given)
 
 
-def _fleet_boats(reader: "_Reader", shared_boat_config: dict[str, Any],
-                 seed: int) -> tuple[Fleet, list[BoatSpec]]:
+def _fleet_boats(reader: "_Reader", shared_boat_config: dict[str, Any], seed: int,
+                 obstacles: tuple[Obstacle, ...] = ()) -> tuple[Fleet, list[BoatSpec]]:
     """One boat per agent of the shape, at seeded random positions and headings
-    in a box centred on the origin, no two closer than min_start_separation_m."""
+    in a box centred on the origin, no two closer than min_start_separation_m,
+    and none nearer than that to an obstacle (a bay does not start aground)."""
     from onboard.formation.shapes import ShapeError, load_shape
 
     shape_name = reader.text("shape")
@@ -322,7 +331,8 @@ def _fleet_boats(reader: "_Reader", shared_boat_config: dict[str, Any],
     for _ in range(shape.n):
         for _attempt in range(10_000):
             candidate = (rng.uniform(-box[0] / 2, box[0] / 2), rng.uniform(-box[1] / 2, box[1] / 2))
-            if all(math.dist(candidate, other) >= separation for other in positions):
+            if (all(math.dist(candidate, other) >= separation for other in positions)
+                    and (not obstacles or nearest_obstacle_distance_m(obstacles, *candidate) >= separation)):
                 positions.append(candidate)
                 break
         else:

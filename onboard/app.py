@@ -79,7 +79,8 @@ class BoatProcess:
             from onboard.perception.input import PerceptionInput
             self.perception = PerceptionInput(cfg.perception.url, self.mission.perception_packets, self.emit,
                                               self.error, lambda: self.clock.offset_ms,
-                                              self.mission.on_neighbour_records)
+                                              self.mission.on_neighbour_records,
+                                              self.mission.on_hazard_records)
         self.inputs = BoundaryInputs(self.mission.steering_telemetry, self.period_ms)
         self.output = make_output(cfg.output_mode, cfg.control)
         self.conn = MavlinkConnection(cfg.autopilot.url, cfg.boat_id, COMPANION_COMPONENT_ID,

@@ -1,5 +1,6 @@
-"""Renders what one camera sees: water and sky with a horizon, and tagged boxes
-(the docking cube, the boats) with AprilTag 36h11 tags, in painter's order.
+"""Renders what one camera sees: water and sky with a horizon, flat patches on the
+water (sandbars, hazards), and tagged boxes (the docking cube, the boats) with
+AprilTag 36h11 tags, in painter's order.
 
 Geometry is exact pinhole projection (onboard/perception/camera_model.py);
 distortion, when the camera has it, is applied afterwards by remapping an ideal
@@ -27,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
-from hil_sim.camera.scene import SceneObject
+from hil_sim.camera.scene import FlatPatch, SceneObject
 from hil_sim.camera.tag_texture import CELLS_BLACK_SQUARE, CELLS_WITH_BORDER, TEXELS_PER_CELL, tag_texture
 from onboard.perception.camera_model import CameraInfo, CameraIntrinsics
 from onboard.perception.geometry import Pose
@@ -248,7 +249,7 @@ class CameraRenderer:
         """project_tag for every tag of every object (no occlusion test)."""
         out = {}
         for obj in objects:
-            if own_boat_id is not None and obj.boat_id == own_boat_id:
+            if isinstance(obj, FlatPatch) or (own_boat_id is not None and obj.boat_id == own_boat_id):
                 continue
             for tag in obj.box.tags:
                 px = self.project_tag(T_world_body, obj, tag)
@@ -329,6 +330,9 @@ class CameraRenderer:
         canvas = self._background(T_world_cam.R).copy()
         drawable = []
         for obj in objects:
+            if isinstance(obj, FlatPatch):             # on the water: under everything else
+                self._fill_polygon(canvas, T_cam_world.apply(obj.corners_world), obj.gray)
+                continue
             if own_boat_id is not None and obj.boat_id == own_boat_id:
                 continue
             centre_world = obj.T_world_obj.apply(np.array([0.0, 0.0, -obj.box.height_m / 2.0]))

@@ -36,6 +36,19 @@ class SceneObject:
     boat_id: int | None = None
 
 
+@dataclass(frozen=True)
+class FlatPatch:
+    """A flat shape on the water (a sandbar's, a hazard's outline): its corners in
+    world NED on the waterline (z = 0), drawn over the water and under the boxes."""
+    corners_world: np.ndarray            # (N, 3)
+    gray: int = 170                      # wet sand against the water's darker grey
+
+
+def obstacle_patches(obstacles) -> list[FlatPatch]:
+    """A patch per obstacle of hil_sim/obstacles.py (anything with outline_ned_m())."""
+    return [FlatPatch(np.array([[n, e, 0.0] for n, e in o.outline_ned_m()])) for o in obstacles]
+
+
 def cube_object(placement: CubePlacement, layout: TaggedBox | None = None,
                 appearance: Appearance = Appearance()) -> SceneObject:
     return SceneObject(layout if layout is not None else cube_layout(), placement.T_world_cube, appearance)

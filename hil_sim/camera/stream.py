@@ -40,9 +40,13 @@ class RigCamera:
 
 def scene_objects(truths: dict[int, VehicleTruth], cube: CubePlacement | None = None,
                   cube_layout: TaggedBox | None = None, boat_length_m: float = 1.2,
-                  boat_beam_m: float = 0.5, boat_layouts: dict[int, TaggedBox] | None = None) -> list[SceneObject]:
-    """The tagged boxes of one instant: the cube (if any) and every boat."""
-    objects = [] if cube is None else [cube_object(cube, cube_layout)]
+                  boat_beam_m: float = 0.5, boat_layouts: dict[int, TaggedBox] | None = None,
+                  patches: list | None = None) -> list:
+    """What the cameras see at one instant: the flat patches on the water (obstacles,
+    scene.obstacle_patches), the cube (if any) and every boat."""
+    objects = list(patches or [])
+    if cube is not None:
+        objects.append(cube_object(cube, cube_layout))
     for boat_id, truth in sorted(truths.items()):
         layout = None if boat_layouts is None else boat_layouts.get(boat_id)
         objects.append(boat_object(boat_id, truth, boat_length_m, boat_beam_m, layout))

@@ -102,7 +102,7 @@ def scalar_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
 def judge(row: dict[str, Any], e_t_limit_s: float | None) -> tuple[bool, str]:
     """(passed, a one-line reason). A formation run passes when it formed, held
     e_f below the tolerance until the end condition stopped it, no two hulls
-    touched and the hull gap stayed positive, and (when the group sets one)
+    touched and the hull gap stayed positive, no hull touched an obstacle, and (when the group sets one)
     within its e_t limit. Any other run passes when it completed."""
     status = row.get("status")
     if status != "ok":
@@ -116,6 +116,9 @@ def judge(row: dict[str, Any], e_t_limit_s: float | None) -> tuple[bool, str]:
     e_f = row.get("e_f_final_m")
     if collisions or (gap is not None and gap <= 0):
         return False, f"contact: {collisions} collision(s), smallest hull gap {gap} m"
+    touched, clearance = row.get("obstacle_contacts") or 0, row.get("min_obstacle_distance_m")
+    if touched or (clearance is not None and clearance <= 0):
+        return False, f"aground: {touched} obstacle contact(s), smallest gap to an obstacle {clearance} m"
     if not row.get("converged") or e_t is None:
         return False, (f"did not form: e_f {e_f} m when the run ended ({row.get('ended_by')}) "
                        f"at {row.get('sim_time_s')} s")

@@ -12,12 +12,15 @@ their JSON is its wire form.
 """
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from hil_sim.obstacles import Obstacle
 from onboard.angles import wrap_pi_array
+from onboard.perception.hazard import HazardRecord
 from onboard.perception.record import NeighbourRecord
 from onboard.perception.tag_layout import BOAT_TAG_STRIDE
 
@@ -58,6 +61,10 @@ class RelativeSensorConfig:
     latency_s: float = 0.1
     hull_radius_m: float = 0.6          # occluding disc of a neighbouring hull
     rate_hz: float = 10.0
+    # Obstacles (sandbars, point hazards) are reported by the nearest point of
+    # their edge, within this range, with the same range and bearing noise; a
+    # sandbar is low and wide, so neither occlusion nor dropout hides it.
+    hazard_range_m: float = 15.0
 
 
 # One record as JSON, written directly: %.4f and %.3e parse back to exactly the
@@ -67,13 +74,18 @@ _RECORD_JSON = ('{"neighbour_id":%d,"tag_id":%d,"x_fwd_m":%.4f,"y_stbd_m":%.4f,'
                 '"cov_m2":[%.3e,%.3e,%.3e]}')
 
 
-def observations_header_json(time_boot_ms: int, records: list[NeighbourRecord]) -> bytes:
+def observations_header_json(time_boot_ms: int, records: list[NeighbourRecord],
+                             hazards: list[HazardRecord] | None = None) -> bytes:
     """The header of an `observations` packet (onboard/perception/wire.py) as JSON
     text: {"type": "observations", "time_boot_ms": ..., "records": [to_wire()...]}
-    for records with a tag_id and a covariance, as the sensor makes them."""
+    for records with a tag_id and a covariance, as the sensor makes them; with
+    hazards, also "hazards": [to_wire()...] (none: no such key)."""
     body = ",".join([_RECORD_JSON % (r.neighbour_id, r.tag_id, r.x_fwd_m, r.y_stbd_m, *r.cov_m2)
                      for r in records])
-    return f'{{"type":"observations","time_boot_ms":{int(time_boot_ms)},"records":[{body}]}}'.encode()
+    extra = ""
+    if hazards:
+        extra = ',"hazards":' + json.dumps([h.to_wire() for h in hazards], separators=(",", ":"))
+    return f'{{"type":"observations","time_boot_ms":{int(time_boot_ms)},"records":[{body}]{extra}}}'.encode()
 
 
 def boat_tag_id(boat_id: int) -> int:
@@ -88,9 +100,44 @@ class RelativeSensor:
     config: RelativeSensorConfig
     seed: int
     _rng: np.random.Generator = field(init=False)
+    _hazard_rng: np.random.Generator = field(init=False)
 
     def __post_init__(self) -> None:
         self._rng = np.random.default_rng(self.seed)
+        # the obstacles' noise is a stream of its own: adding an obstacle does not
+        # change what the boats see of each other
+        self._hazard_rng = np.random.default_rng([self.seed, 1])
+
+    def observe_obstacles(self, time_s: float, boat_ids: list[int], north_m: np.ndarray, east_m: np.ndarray,
+                          heading_rad: np.ndarray, obstacles: tuple[Obstacle, ...]
+                          ) -> dict[int, list[HazardRecord]]:
+        """Per boat, the nearest edge point of every obstacle within hazard_range_m
+        that one of its cameras covers (or that the boat is on), body frame, noisy
+        in range and bearing as a neighbour's position."""
+        cfg = self.config
+        capture_ms = round(time_s * 1000.0)
+        out: dict[int, list[HazardRecord]] = {b: [] for b in boat_ids}
+        for i, boat_id in enumerate(boat_ids):
+            cos_h, sin_h = math.cos(heading_rad[i]), math.sin(heading_rad[i])
+            for obstacle in obstacles:
+                near = obstacle.nearest(float(north_m[i]), float(east_m[i]))
+                if near.distance_m > cfg.hazard_range_m:
+                    continue
+                d_north, d_east = near.north_m - north_m[i], near.east_m - east_m[i]
+                x_body = cos_h * d_north + sin_h * d_east          # world NED -> body
+                y_body = -sin_h * d_north + cos_h * d_east
+                bearing = math.atan2(y_body, x_body)
+                if not near.inside and not any(
+                        abs(math.remainder(bearing - math.radians(c.yaw_deg), 2 * math.pi))
+                        <= math.radians(c.hfov_deg) / 2 for c in cfg.cameras):
+                    continue
+                d = near.distance_m
+                r = d + (cfg.range_sigma_floor_m + cfg.range_sigma_per_m2 * d * d) * self._hazard_rng.standard_normal()
+                b = bearing + (cfg.bearing_sigma_rad + cfg.bearing_sigma_per_m_rad * d) * self._hazard_rng.standard_normal()
+                r = max(r, 0.0)
+                out[boat_id].append(HazardRecord(obstacle.obstacle_id, capture_ms, r * math.cos(b), r * math.sin(b),
+                                                 near.inside))
+        return out
 
     def observe(self, time_s: float, boat_ids: list[int], north_m: np.ndarray, east_m: np.ndarray,
                 heading_rad: np.ndarray) -> dict[int, list[NeighbourRecord]]:

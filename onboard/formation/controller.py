@@ -18,7 +18,9 @@ from typing import Mapping
 
 from onboard.formation.avoidance import (Gridlock, ObstacleMemory, Surroundings, avoid_collisions,
                                          escape_wait_s, limit_for_braking, separation_velocity,
-                                         surroundings)
+                                         surge_lag_s, surroundings)
+from onboard.formation.hazards import (HazardPoint, HazardSkirt, clean_hazards, hazard_push,
+                                       with_hazard_cones)
 from onboard.formation.hull_command import FormationCommand, steer
 from onboard.formation.law import (CompassIntegral, cruise_through_fit, formation_velocity, linear_fade,
                                    loose_scale, oriented_fit, saturate)
@@ -61,9 +63,12 @@ class FormationController:
     _obstacles: ObstacleMemory = field(init=False)
     _gridlock: Gridlock = field(init=False)
     _reversing: bool = field(default=False, init=False)
+    _skirt: HazardSkirt = field(init=False)
+    _hazards: tuple[HazardPoint, ...] = field(default=(), init=False)   # this step's
 
     def __post_init__(self):
         p = self.params
+        self._skirt = HazardSkirt(p, surge_lag_s(p))
         self.integral = CompassIntegral(p)
         self._search = Search(p)
         self._obstacles = ObstacleMemory(p.obstacle_hold_s)
@@ -101,14 +106,18 @@ class FormationController:
         return self._reversing
 
     def step(self, observations: Mapping[int, object], now_s: float,
-             heading_rad: float | None = None, speed_mps: float | None = None) -> FormationCommand:
+             heading_rad: float | None = None, speed_mps: float | None = None,
+             hazards: tuple = ()) -> FormationCommand:
         """One control step. observations: per boat id an (x_fwd_m, y_stbd_m) pair or a
         record with x_fwd_m / y_stbd_m / cov_m2; malformed ones are left out.
         heading_rad: the boat's compass heading (any constant offset from north will
         do), used only by the integral action and the search; None: neither.
         speed_mps: the boat's speed through the water along the bow (< 0: astern), for
-        the search memory's dead reckoning; None counts as 0."""
+        the search memory's dead reckoning; None counts as 0.
+        hazards: the obstacles' nearest edge points seen this step (records with
+        obstacle_id, x_fwd_m, y_stbd_m, inside; hazards.py)."""
         p = self.params
+        self._hazards = clean_hazards(hazards) if hazards else ()
         seen = clean_observations(observations, self.gains.boat_id)
         if self._started_s is None:
             self._started_s = now_s
@@ -121,6 +130,8 @@ class FormationController:
         search = self._search.push(seen, self.gains.gains, coverage, now_s, heading_rad, speed_mps)
         recalled = self._obstacles.recall(seen, now_s)
         around = surroundings(recalled | near_ghosts(self._search.memory, recalled, p, now_s, heading_rad), p)
+        if self._hazards:
+            around = with_hazard_cones(around, self._hazards, p)
         command, integrate = self._arbitrate(law, used, common, search, around, heading_rad, now_s)
         self.integral.accumulate(law, heading_rad, now_s, active=integrate)
         return command
@@ -138,6 +149,9 @@ class FormationController:
                 velocity, mode = join_velocity(around, p), "join"
             if velocity is None:
                 self._gridlock.clear()
+                push = hazard_push(self._hazards, p) if self._hazards else (0.0, 0.0)
+                if push != (0.0, 0.0):
+                    return self._steer(push, around, "separating", (0.0, 0.0), push), False
                 return FormationCommand(0.0, 0.0, "no_neighbours"), False
         else:
             mode = "formation"
@@ -154,6 +168,11 @@ class FormationController:
                 mode = "search"
                 velocity = saturate((velocity[0] + search[0], velocity[1] + search[1]), p.max_speed_mps)
         separation = separation_velocity(around, p)
+        skirting = False
+        if self._hazards:
+            velocity, skirting = self._skirt.limit(velocity, self._hazards, now_s)
+            push = hazard_push(self._hazards, p)
+            separation = saturate((separation[0] + push[0], separation[1] + push[1]), p.escape_speed_mps)
         # The integral grows only in plain formation mode (held, or clear of the cones),
         # with the whole row in view and a good fit of the shape: near a tangle the law
         # is slow, and a wound-up push would hold the tangle for good.
@@ -169,6 +188,8 @@ class FormationController:
         if avoidance.mode != "blocked":
             self._gridlock.clear()
             mode = mode if avoidance.mode == "clear" else avoidance.mode
+            if skirting and avoidance.mode == "clear":
+                mode = "skirting"
             command = self._finish(avoidance.velocity_body, separation, around, mode, cruise)
             return command, mode == "formation" and settled
         if self._gridlock.escaping(now_s):
@@ -179,9 +200,13 @@ class FormationController:
         return self._finish(avoidance.velocity_body, separation, around, mode, cruise), False
 
     def _finish(self, velocity, separation, around: Surroundings, mode: str, cruise) -> FormationCommand:
-        """The braking envelope, then the separation push (it points away from the boats
-        it backs off from, so the envelope has nothing to add), then the hull command."""
+        """The braking envelope (and the obstacles' approach limit), then the separation
+        push (it points away from the boats and obstacles it backs off from, so the
+        envelope has nothing to add), then the hull command."""
         velocity = limit_for_braking(velocity, around, self.params)
+        if self._hazards:
+            # the cones' deflection may have turned it towards an obstacle: cut again
+            velocity = self._skirt.cut(velocity, self._hazards)
         if separation != (0.0, 0.0):
             velocity = (velocity[0] + separation[0], velocity[1] + separation[1])
         return self._steer(velocity, around, mode, cruise, separation)

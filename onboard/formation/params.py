@@ -98,6 +98,17 @@ class ControlParams:
     surge_drag_quadratic_per_m: float = 0.0
     speed_time_constant_s: float = 0.5
     thrust_lag_s: float = 0.0          # the thrusters' spin-up, first order (calibration)
+    # Obstacles (sandbars, point hazards; onboard/formation/hazards.py): the hull's
+    # centre keeps hazard_clearance_m from an obstacle's edge, braking towards it from
+    # hazard_influence_m; a boat whose way an obstacle blocks (the approach limit would
+    # leave it less than hazard_slide_fraction of its speed) goes round it, keeping to
+    # the side it chose for hazard_commit_s; inside the clearance it is pushed out at
+    # hazard_gain_per_s per metre.
+    hazard_clearance_m: float = 3.0
+    hazard_influence_m: float = 8.0
+    hazard_slide_fraction: float = 0.5
+    hazard_commit_s: float = 10.0
+    hazard_gain_per_s: float = 1.0
 
     @property
     def surge_model(self) -> bool:
@@ -107,7 +118,7 @@ class ControlParams:
     def __post_init__(self):
         for name in ("gain_per_s", "max_speed_mps", "avoid_radius_m", "detect_radius_m",
                      "distance_saturation_m", "escape_speed_mps", "brake_decel_mps2",
-                     "join_speed_mps"):
+                     "join_speed_mps", "hazard_clearance_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"formation control: {name} must be > 0, got {value!r}")
@@ -119,7 +130,7 @@ class ControlParams:
                      "cruise_fit_zero_m", "heading_correction_weight", "surge_drag_linear_per_s",
                      "distance_neighbours_ref", "coverage_window_s", "join_standoff_m",
                      "join_ramp_m", "search_speed_mps", "search_after_s", "search_arrive_m",
-                     "search_memory_s", "near_hold_s",
+                     "search_memory_s", "near_hold_s", "hazard_commit_s", "hazard_gain_per_s",
                      "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -144,6 +155,12 @@ class ControlParams:
         if self.cruise_fit_zero_m <= self.cruise_fit_full_m:
             raise ValueError("formation control: cruise_fit_zero_m must exceed cruise_fit_full_m "
                              f"({self.cruise_fit_zero_m} <= {self.cruise_fit_full_m})")
+        if not (math.isfinite(self.hazard_influence_m) and self.hazard_influence_m > self.hazard_clearance_m):
+            raise ValueError("formation control: hazard_influence_m must exceed hazard_clearance_m "
+                             f"({self.hazard_influence_m} <= {self.hazard_clearance_m})")
+        if not 0.0 <= self.hazard_slide_fraction <= 1.0:
+            raise ValueError("formation control: hazard_slide_fraction must be in [0, 1], got "
+                             f"{self.hazard_slide_fraction!r}")
         if self.detect_radius_m <= self.avoid_radius_m:
             raise ValueError("formation control: detect_radius_m must exceed avoid_radius_m "
                              f"({self.detect_radius_m} <= {self.avoid_radius_m})")

@@ -33,6 +33,7 @@ What it is called with (each call on the event loop, never concurrently):
 
     on_message(msg, kind, boat_ms)  every autopilot message, after the clock
     on_neighbour_records(records)   the records of every `observations` packet
+    on_hazard_records(hazards)      the obstacles' records of a packet that has any
     prepare(now_s, frames)          each control tick, first: what it sees now
                                     (frames: the `frame` packets since the last tick)
     steering_state()                the state the heading loop reads (or None)
@@ -160,6 +161,9 @@ class Mission:
         pass
 
     def on_neighbour_records(self, records: list) -> None:
+        pass
+
+    def on_hazard_records(self, hazards: list) -> None:
         pass
 
     # ------------------------------------------------------------------ the tick

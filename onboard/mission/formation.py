@@ -26,6 +26,7 @@ from onboard.mission.formation_guidance import FormationGuidance, FormationStatu
 from onboard.perception.attitude_history import AttitudeHistory
 from onboard.perception.config import seen_through
 from onboard.perception.frame_queue import process_frames
+from onboard.perception.hazard import HazardTable
 from onboard.perception.neighbours import NeighbourTable
 
 # Attitude history kept for the camera frames and the rotation compensation of
@@ -112,6 +113,8 @@ class FormationMission(Mission):
         self.design = self.cfg.design
         self.guidance = self._guidance(self.design)
         self.neighbours = NeighbourTable(own_id=boat.boat_id)
+        self.hazard_table = HazardTable()
+        self.hazards: tuple = ()        # this tick's obstacles' edge points
         keep_ms = max(_ATTITUDE_HISTORY_MIN_MS, int(round(4000 * boat.perception.max_age_s)))
         self.attitudes = AttitudeHistory(keep_ms)     # for the table and the camera pipeline
         self.front_end = None           # made at the first camera frame
@@ -132,6 +135,9 @@ class FormationMission(Mission):
 
     def on_neighbour_records(self, records: list) -> None:
         self.neighbours.update(records)
+
+    def on_hazard_records(self, hazards: list) -> None:
+        self.hazard_table.update(hazards)
 
     def _process_frames(self, frames: list) -> None:
         """Every frame received since the last tick through the camera pipeline: its
@@ -159,12 +165,16 @@ class FormationMission(Mission):
         attitude = self.steering_state()
         self.seen = self.neighbours.fresh(now_s, self.host.cfg.perception.max_age_s,
                                           None if attitude is None else attitude.heading_rad, self.attitudes)
+        if self.hazard_table.ever_seen:
+            self.hazards = self.hazard_table.fresh(now_s, self.host.cfg.perception.max_age_s,
+                                                   None if attitude is None else attitude.heading_rad,
+                                                   self.attitudes)
 
     def steering_state(self) -> AttitudeState | None:
         return self.host.telemetry.attitude_state()
 
     def step(self, attitude: AttitudeState, now_s: float, dt_s: float) -> Guidance:
-        self.status = status = self.guidance.step(attitude, self.seen, now_s)
+        self.status = status = self.guidance.step(attitude, self.seen, now_s, self.hazards)
         return Guidance(status.active and status.heading_cmd_rad is not None, status.heading_cmd_rad,
                         status.speed_cmd_mps)
 
@@ -181,6 +191,9 @@ class FormationMission(Mission):
         )
         if self.front_end is not None:
             rec.update(frames=self._tick_frames, detect_ms=_r(self._tick_detect_ms, 2))
+        if self.hazard_table.ever_seen:
+            rec.update(hazard_body_m=[[h.obstacle_id, _r(h.x_fwd_m, 3), _r(h.y_stbd_m, 3)]
+                                      for h in self.hazards])
         status = self.status
         if status is not None:
             rec.update(phase="formation", formation_mode=status.mode,
@@ -210,6 +223,7 @@ class FormationMission(Mission):
 
     def reset(self) -> None:
         self.neighbours.clear()
+        self.hazard_table.clear()
         self.attitudes.clear()
 
     def close(self) -> None:

@@ -106,14 +106,16 @@ class FormationGuidance:
         return demand
 
     def step(self, attitude: AttitudeState, neighbours: Mapping[int, tuple[float, float]],
-             now_s: float) -> FormationStatus:
+             now_s: float, hazards: tuple = ()) -> FormationStatus:
+        """hazards: the obstacles' nearest edge points this tick, body frame now
+        (onboard/perception/hazard.py)."""
         # The boat's speed through the water for the search memory's dead reckoning: the
         # surge model's estimate, or without one the speed last asked for.
         if self.surge is not None:
             speed_mps = self.surge.speed_mps
         else:
             speed_mps = 0.0 if self.last is None or self.last.mode in _IDLE_MODES else self.last.speed_mps
-        command = self.controller.step(neighbours, now_s, attitude.heading_rad, speed_mps)
+        command = self.controller.step(neighbours, now_s, attitude.heading_rad, speed_mps, hazards)
         self.last = command
         active = command.mode not in _IDLE_MODES
         heading_cmd = wrap_pi(attitude.heading_rad + command.heading_rel_rad)

@@ -13,6 +13,7 @@ import asyncio
 from typing import Any, Callable
 
 from onboard.perception.frame_queue import FrameQueue
+from onboard.perception.hazard import hazards_from_packet
 from onboard.perception.record import records_from_packet
 from onboard.perception.stream_client import PerceptionStreamClient
 
@@ -23,15 +24,18 @@ _BAD_RECORD_EVENTS_MAX = 50
 class PerceptionInput:
     """emit(event, message, **fields) and error(where, exc) are the boat process's;
     on_records(records) gets the neighbour records of every `observations` packet;
+    on_hazards(hazards) the obstacles' hazard records of those that carry any;
     offset_ms() is the boat clock's reboot offset now."""
 
     def __init__(self, url: str, packet_kinds: tuple[str, ...], emit: Callable[..., None],
                  error: Callable[[str, BaseException], None], offset_ms: Callable[[], int],
-                 on_records: Callable[[list], None] | None = None):
+                 on_records: Callable[[list], None] | None = None,
+                 on_hazards: Callable[[list], None] | None = None):
         self.url = url
         self.emit = emit
         self.offset_ms = offset_ms
         self.on_records = on_records
+        self.on_hazards = on_hazards
         self.stream = PerceptionStreamClient(url, emit, error)
         self.frames = FrameQueue()
         self.bad_records = 0
@@ -60,6 +64,11 @@ class PerceptionInput:
         records, problems = records_from_packet(packet.header, self.offset_ms())
         if self.on_records is not None:
             self.on_records(records)
+        if "hazards" in packet.header:
+            hazards, hazard_problems = hazards_from_packet(packet.header, self.offset_ms())
+            problems += hazard_problems
+            if self.on_hazards is not None and hazards:
+                self.on_hazards(hazards)
         if problems:
             self.bad_records += len(problems)
             if self._bad_record_events < _BAD_RECORD_EVENTS_MAX:

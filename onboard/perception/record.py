@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 from onboard.perception.tag_layout import BOAT_TAG_STRIDE
 
@@ -81,18 +81,26 @@ def records_from_packet(header: Mapping[str, Any], offset_ms: int = 0
     """An `observations` packet header -> (good records, problems). The capture time
     is the header's time_boot_ms (autopilot clock) + offset_ms (the boat clock's
     reboot offset). Bad entries are skipped and described, never raised."""
+    return entries_from_packet(header, "records", record_from_wire, "record", offset_ms)
+
+
+def entries_from_packet(header: Mapping[str, Any], key: str, parse: Callable[[Any, int], Any], label: str,
+                        offset_ms: int = 0) -> tuple[list, list[str]]:
+    """The entries of the list `key` of an `observations` packet header, each through
+    parse(item, capture_ms) (a ValueError names what is wrong with it), and the
+    problems, each "label k: why"."""
     problems: list[str] = []
     raw_time = header.get("time_boot_ms")
     if isinstance(raw_time, bool) or not isinstance(raw_time, (int, float)) or not math.isfinite(raw_time):
         return [], [f"observations packet without a valid time_boot_ms ({raw_time!r})"]
     capture_ms = int(round(raw_time)) + offset_ms
-    items = header.get("records", [])
+    items = header.get(key, [])
     if not isinstance(items, list):
-        return [], [f"observations packet: records is {type(items).__name__}, expected a list"]
-    records = []
+        return [], [f"observations packet: {key} is {type(items).__name__}, expected a list"]
+    entries = []
     for k, item in enumerate(items):
         try:
-            records.append(record_from_wire(item, capture_ms))
-        except RecordError as exc:
-            problems.append(f"record {k}: {exc}")
-    return records, problems
+            entries.append(parse(item, capture_ms))
+        except ValueError as exc:
+            problems.append(f"{label} {k}: {exc}")
+    return entries, problems

@@ -51,3 +51,15 @@ def test_no_gps_rotated_compasses_and_a_shifted_world_change_nothing(tmp_path):
     path.write_text(yaml.safe_dump(scenario))
     metrics = run_swarm(path, tmp_path / "run", 19750)
     assert_converged(metrics)
+
+
+def test_sandbar_raft_forms_beside_the_bar_without_touching_it(tmp_path):
+    """Seed 10: all six boats' straight paths to where they gather cross the sandbar;
+    the raft forms beside it and no hull touches the bar, the rock or another hull."""
+    metrics = run_swarm("sandbar", tmp_path, 19850, "--seed", "10")
+    assert metrics["scenario"] == "sandbar" and metrics["ended_by"] == "converged"
+    assert_converged(metrics)
+    assert metrics["obstacle_contacts"] == 0
+    assert metrics["min_obstacle_distance_m"] > 0.5
+    ticks = [line for line in (tmp_path / "boat-1.jsonl").read_text().splitlines() if '"hazard_body_m"' in line]
+    assert ticks, "boat 1 never saw the sandbar"

@@ -175,3 +175,25 @@ def test_render_speed_is_reported():
     ms = (time.perf_counter() - start) * 100.0
     print(f"render 1280x720, 6 boats + cube: {ms:.1f} ms/frame")
     assert ms < 200.0
+
+
+def test_obstacles_are_drawn_on_the_water_under_the_boats():
+    """A sandbar ahead shows as a lighter patch below the horizon; the boats over it
+    are drawn as before, and a scene without obstacles renders exactly as before."""
+    from hil_sim.camera.scene import obstacle_patches
+    from hil_sim.obstacles import Sandbar
+    truths = {2: VehicleTruth(0.0, 12.0, 0.0, math.pi, 0, 0, 0, 0, 0, 0, 0)}
+    bar = Sandbar(1, ((6.0, -8.0), (9.0, -8.0), (9.0, 8.0), (6.0, 8.0)))
+    r = CameraRenderer(CAM, CameraEffects.ideal())
+    T = body_pose(0.0, 0.0, 0.0)
+    plain = r.render_scene(T, scene_objects(truths))
+    with_bar = r.render_scene(T, scene_objects(truths, patches=obstacle_patches([bar])))
+    assert np.array_equal(plain, r.render_scene(T, scene_objects(truths, patches=[])))
+    changed = np.argwhere(with_bar != plain)
+    assert len(changed) > 1000
+    rows = changed[:, 0]
+    assert rows.min() > CAM.intrinsics.cy_px                # below the horizon: on the water
+    assert with_bar[changed[:, 0], changed[:, 1]].astype(int).mean() > plain[changed[:, 0], changed[:, 1]].mean()
+    # the boat's tags are where they were
+    assert r.visible_tags(T, scene_objects(truths, patches=obstacle_patches([bar]))).keys() == \
+        r.visible_tags(T, scene_objects(truths)).keys()

@@ -67,6 +67,8 @@ def test_a_row_passes_only_formed_held_without_contact_and_in_time():
     assert judge(FORMED, 60.0) == (False, "formed late: e_t 80.0 s > 60 s")
     assert judge(FORMED | {"collisions": 1, "min_separation_m": -0.1}, None)[1].startswith("contact: 1 collision")
     assert judge(FORMED | {"min_separation_m": 0.0}, None)[1].startswith("contact")
+    assert judge(FORMED | {"obstacle_contacts": 1, "min_obstacle_distance_m": -0.2}, None)[1].startswith("aground: 1")
+    assert judge(FORMED | {"obstacle_contacts": 0, "min_obstacle_distance_m": 0.5}, None)[0]
     assert judge(FORMED | {"ended_by": "duration"}, None)[1].startswith("formed at 80.0 s but did not hold")
     assert judge(FORMED | {"converged": False, "e_t_s": None}, None)[1].startswith("did not form")
     assert judge({"status": "timeout", "reason": "killed"}, None) == (False, "killed")

@@ -70,6 +70,10 @@ def plot_track(scenario: Scenario, out_dir: Path) -> Path:
         if waypoints:
             ax.plot([w[1] for w in waypoints], [w[0] for w in waypoints], "--", color="#dddddd",
                     linewidth=1, label="planned path" if spec is scenario.boats[0] else None)
+    for k, obstacle in enumerate(scenario.obstacles):
+        outline = obstacle.outline_ned_m()
+        ax.fill([e for _, e in outline], [n for n, _ in outline], color="#d8c08a", zorder=1,
+                label="obstacles" if k == 0 else None)
     for index, (boat_id, track) in enumerate(sorted(tracks.items())):
         colour = BOAT_COLOURS[index % len(BOAT_COLOURS)]
         ax.plot([r["east_m"] for r in track], [r["north_m"] for r in track], color=colour,

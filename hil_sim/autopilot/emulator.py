@@ -1,9 +1,12 @@
 """Thin shell around AutopilotCore: one non-blocking UDP socket, MAVLink 2 framing
 with pymavlink's encoder/parser on raw bytes, and the peer list. Prints nothing.
 
-The socket is bound to listen_host:listen_port; every address that sends a packet
-becomes a peer and receives all telemetry (like ArduPilot SITL's UDP server port
-answering its clients). With `serial_link` the autopilot also has a serial port,
+The socket is bound to listen_host:listen_port; every address that sends a valid
+MAVLink packet becomes a peer and receives all telemetry (like ArduPilot SITL's UDP
+server port answering its clients). Peers are bounded and expire: at most
+`MAX_PEERS`, the one heard longest ago giving way to a new one, and one silent for
+`PEER_TIMEOUT_S` of sim time is dropped, so one-shot source ports (a probe, a
+scan, a flood of junk) never pile up as telemetry destinations. With `serial_link` the autopilot also has a serial port,
 a pseudo-terminal behind that symlink (pty_port.py), which gets the same
 telemetry and whose input is one more MAVLink byte stream; `fileno()` is then an
 epoll descriptor over both, so a caller's select() still watches one descriptor
@@ -63,6 +66,7 @@ class AutopilotEmulator:
         self.signing.attach(self._mav)
         self._parsers: dict[tuple[str, int], mav.MAVLink] = {}
         self.peers: list[tuple[str, int]] = []
+        self._peer_heard_s: dict[tuple[str, int], float] = {}
         self._link_down = False
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -122,18 +126,17 @@ class AutopilotEmulator:
             count += 1
             if self._link_down:
                 continue
-            if addr not in self.peers:
-                self.peers.append(addr)
             parser = self._parsers.get(addr)
             if parser is None:
                 parser = mav.MAVLink(None, srcSystem=self.boat_id, srcComponent=1)
                 parser.robust_parsing = True
                 self.signing.attach(parser)
-                self._parsers[addr] = parser
             try:
                 msgs = parser.parse_buffer(data) or []
             except mav.MAVError:
                 msgs = []
+            if any(m.get_type() != "BAD_DATA" for m in msgs):
+                self._heard_peer(addr, parser)
             for msg in msgs:
                 if msg.get_type() == "SETUP_SIGNING":
                     self.signing.handle_setup_signing(msg, self.boat_id)
@@ -141,8 +144,32 @@ class AutopilotEmulator:
                 self.core.handle_message(msg, self.now_s)
         if self.serial is not None:
             count += self._read_serial()
+        self._expire_peers()
         self._send(self.core.take_outbox())
         return count
+
+    # A boat, a ground station and a few tools; more at once is a scan or a flood.
+    MAX_PEERS = 16
+    # Every client the emulator serves sends at least a heartbeat a second.
+    PEER_TIMEOUT_S = 30.0
+
+    def _heard_peer(self, addr: tuple[str, int], parser) -> None:
+        self._peer_heard_s[addr] = self.now_s
+        if addr in self._parsers:
+            return
+        if len(self.peers) >= self.MAX_PEERS:
+            self._drop_peer(min(self.peers, key=self._peer_heard_s.__getitem__))
+        self.peers.append(addr)
+        self._parsers[addr] = parser
+
+    def _drop_peer(self, addr: tuple[str, int]) -> None:
+        self.peers.remove(addr)
+        del self._parsers[addr]
+        del self._peer_heard_s[addr]
+
+    def _expire_peers(self) -> None:
+        for addr in [a for a in self.peers if self.now_s - self._peer_heard_s[a] > self.PEER_TIMEOUT_S]:
+            self._drop_peer(addr)
 
     def _read_serial(self) -> int:
         reads = 0

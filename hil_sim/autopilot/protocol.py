@@ -55,6 +55,39 @@ def _text_bytes(text: str, length: int) -> bytes:
 
 COMMAND_MESSAGES = frozenset({"RC_CHANNELS_OVERRIDE", "MANUAL_CONTROL", "SET_POSITION_TARGET_LOCAL_NED",
                               "SET_POSITION_TARGET_GLOBAL_INT", "SET_ATTITUDE_TARGET"})
+# Messages whose float fields become targets or measurements, and which of their
+# fields the vehicle uses (None: every float field): one that carries a NaN or an
+# infinity there is dropped whole, so no such value reaches a controller or a motor.
+# (A pose estimate's attitude and covariance may be NaN: MAVLink's "unknown".)
+FINITE_FIELDS: dict[str, tuple[str, ...] | None] = {
+    "SET_POSITION_TARGET_LOCAL_NED": None, "SET_POSITION_TARGET_GLOBAL_INT": None,
+    "SET_ATTITUDE_TARGET": None, "VISION_POSITION_ESTIMATE": ("x", "y"),
+}
+INT32_MAX = 2**31 - 1
+# ArduPilot schedules streams in whole milliseconds: a shorter interval is 1 ms
+MIN_INTERVAL_US = 1000.0
+
+
+def has_non_finite_float(msg, fields: tuple[str, ...] | None = None) -> bool:
+    """True if a float field (or float array element) of a decoded message is NaN or
+    infinite; only those in `fields` if given."""
+    for name, kind in zip(msg.get_fieldnames(), msg.fieldtypes):
+        if (kind != "float" and kind != "double") or (fields is not None and name not in fields):
+            continue
+        value = getattr(msg, name)
+        values = value if isinstance(value, (list, tuple)) else (value,)
+        if not all(math.isfinite(v) for v in values):
+            return True
+    return False
+
+
+def int_param(value: float, low: int, high: int) -> int | None:
+    """A COMMAND_LONG float parameter that carries an integer (a mode, a message id, an
+    interval in us), or None when it is not a finite number in [low, high]: ArduPilot
+    casts these to integers, which for NaN or infinity is undefined, so they are refused."""
+    if not math.isfinite(value) or not low <= value <= high:
+        return None
+    return int(value)
 
 
 class AutopilotCore:
@@ -90,6 +123,9 @@ class AutopilotCore:
         if msg.get_type() == "BAD_DATA":
             return
         if not self._addressed_to_us(msg):
+            return
+        kind = msg.get_type()
+        if kind in FINITE_FIELDS and has_non_finite_float(msg, FINITE_FIELDS[kind]):
             return
         handler = getattr(self, "_on_" + msg.get_type().lower(), None)
         if handler is not None:
@@ -275,21 +311,34 @@ class AutopilotCore:
                 return mav.MAV_RESULT_ACCEPTED if v.disarm() else mav.MAV_RESULT_FAILED
             return mav.MAV_RESULT_UNSUPPORTED
         if command == mav.MAV_CMD_DO_SET_MODE:
-            return self._set_mode_common(int(p[0]), int(p[1]))
+            base_mode, custom_mode = int_param(p[0], 0, 255), int_param(p[1], 0, INT32_MAX)
+            if base_mode is None or custom_mode is None:
+                return mav.MAV_RESULT_DENIED
+            return self._set_mode_common(base_mode, custom_mode)
         if command == mav.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return mav.MAV_RESULT_ACCEPTED if v.set_mode(ModeNumber.RTL) else mav.MAV_RESULT_FAILED
         if command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
-            return self._set_message_interval(int(p[0]), p[1])
+            msg_id = int_param(p[0], 0, 0xFFFFFF)
+            if msg_id is None or not math.isfinite(p[1]):
+                return mav.MAV_RESULT_DENIED
+            return self._set_message_interval(msg_id, p[1])
         if command == mav.MAV_CMD_GET_MESSAGE_INTERVAL:
-            msg_id = int(p[0])
+            msg_id = int_param(p[0], 0, 0xFFFFFF)
+            if msg_id is None:
+                return mav.MAV_RESULT_DENIED
             interval = self.streams.interval_s.get(msg_id)
             us = -1 if interval is None else int(round(interval * 1e6))
             self.outbox.append(mav.MAVLink_message_interval_message(msg_id, us))
             return mav.MAV_RESULT_ACCEPTED
         if command == mav.MAV_CMD_REQUEST_MESSAGE:
-            msg_id = int(p[0])
+            msg_id = int_param(p[0], 0, 0xFFFFFF)
+            if msg_id is None:
+                return mav.MAV_RESULT_DENIED
             if msg_id == 22:   # PARAM_VALUE by index (param2)
-                self._send_param(int(p[1]))
+                index = int_param(p[1], 0, 0xFFFF)
+                if index is None:
+                    return mav.MAV_RESULT_DENIED
+                self._send_param(index)
                 return mav.MAV_RESULT_ACCEPTED
             out = self._build(msg_id) if msg_id in S.SENDABLE else None
             if out is None:
@@ -315,8 +364,10 @@ class AutopilotCore:
             interval = None           # -1: stop sending
         elif interval_us == 0:
             interval = self.streams.default_interval_s(msg_id, self.params)
+        elif interval_us > INT32_MAX:
+            return mav.MAV_RESULT_DENIED   # beyond the int32 ArduPilot stores it in
         else:
-            interval = interval_us * 1e-6
+            interval = max(interval_us, MIN_INTERVAL_US) * 1e-6
         self.streams.set_interval(msg_id, interval, self.now_s)
         return mav.MAV_RESULT_ACCEPTED
 

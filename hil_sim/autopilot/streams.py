@@ -92,6 +92,8 @@ class StreamScheduler:
             self.set_interval(msg_id, (1.0 / rate_hz) if rate_hz > 0 else None, now_s)
 
     def set_interval(self, msg_id: int, interval_s: float | None, now_s: float) -> None:
+        if interval_s is not None and not (math.isfinite(interval_s) and interval_s > 0.0):
+            raise ValueError(f"stream interval must be a positive number of seconds, got {interval_s!r}")
         self.interval_s[msg_id] = interval_s
         if interval_s is not None:
             self.next_due_s[msg_id] = now_s

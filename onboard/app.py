@@ -44,6 +44,7 @@ from onboard.control.output import make_output, tick_command
 from onboard.link.autopilot_client import AutopilotClient
 from onboard.link.external_nav import ExternalNavSender
 from onboard.link.mavlink_connection import LinkOpenError, MavlinkConnection
+from onboard.link.message_checks import telemetry_fault
 from onboard.link.telemetry import TelemetryState, message_time_ms
 from onboard.log_records import RecordClock, start_record
 from onboard.mission.registry import mission_class
@@ -109,6 +110,8 @@ class BoatProcess:
         self.ticks = 0
         self.error_count = 0
         self._last_error_print = float("-inf")
+        self._rejected: dict[str, int] = {}
+        self._last_reject_log: dict[str, float] = {}
         self.stopping = asyncio.Event()
 
     @property
@@ -160,10 +163,18 @@ class BoatProcess:
                 elif msg.get_type() == "HEARTBEAT":
                     self.client.handle_other_heartbeat(msg, self.conn.source_text())
                 return
+            fault = telemetry_fault(msg)
+            if fault is not None:
+                self._reject("telemetry_rejected", fault, msg)
+                return
             ap_ms = message_time_ms(msg)
             boat_ms = None
             if ap_ms is not None:
                 boat_ms, rebooted = self.clock.observe(ap_ms)
+                if boat_ms is None:
+                    self._reject("stamp_rejected", f"{msg.get_type()} stamped {ap_ms} ms, off the "
+                                 f"autopilot's current time ({self.latest_ap_ms} ms)", msg)
+                    return
                 self.latest_ap_ms = ap_ms
                 if rebooted:
                     self._on_reboot()
@@ -181,6 +192,16 @@ class BoatProcess:
                 self.comms.observe(msg, kind)
         except Exception as exc:  # one bad message must not stop the reader
             self.error(f"handling {msg.get_type()}", exc)
+
+    def _reject(self, event: str, why: str, msg) -> None:
+        """An autopilot message whose values or stamp are not used: it still says the
+        link is alive; counted, and logged at most every few seconds."""
+        self.client.handle_message(msg)
+        count = self._rejected[event] = self._rejected.get(event, 0) + 1
+        now = time.monotonic()
+        if now - self._last_reject_log.get(event, float("-inf")) >= _ERROR_PRINT_EVERY_S:
+            self._last_reject_log[event] = now
+            self.emit(event, f"autopilot message not used: {why} ({count} so far)", why=why, count=count)
 
     def _on_reboot(self) -> None:
         """The autopilot's time went back: everything stamped on its old clock goes."""

@@ -13,15 +13,48 @@ from __future__ import annotations
 
 # An autopilot that reboots restarts time_boot_ms near zero. Small backward steps
 # are normal between message types (each is stamped when it was produced), so
-# only a step back of more than this counts as a reboot.
+# only a step back of more than this counts as a reboot; a step forward of more
+# than this is a gap (a link that was down) or a forged stamp.
 REBOOT_BACKSTEP_MS = 1000
+FORWARD_STEP_MS = REBOOT_BACKSTEP_MS
+# A new timeline (a reboot or a gap) is believed once this many messages on it
+# have spanned this much of its time with no message on the current timeline in
+# between: the real autopilot streams at several hertz, so a replayed or
+# forward-dated packet among its telemetry never gets there.
+CONFIRM_MESSAGES = 5
+CONFIRM_SPAN_MS = 200
+
+
+class _Timeline:
+    """Stamps that fall together: first, latest and how many."""
+
+    def __init__(self, ap_ms: int):
+        self.first_ms = self.latest_ms = ap_ms
+        self.count = 1
+
+    def holds(self, ap_ms: int) -> bool:
+        return self.first_ms - REBOOT_BACKSTEP_MS <= ap_ms <= self.latest_ms + FORWARD_STEP_MS
+
+    def add(self, ap_ms: int) -> None:
+        self.latest_ms = max(self.latest_ms, ap_ms)
+        self.count += 1
+
+    def confirmed(self) -> bool:
+        return self.count >= CONFIRM_MESSAGES and self.latest_ms - self.first_ms >= CONFIRM_SPAN_MS
 
 
 class AutopilotClock:
     """Autopilot time -> monotonic boat time (ms). Boat time equals autopilot time
     until the first reboot; after a reboot an offset (a whole number of control
     periods, so ticks stay aligned to the autopilot's period multiples) keeps it
-    from going backwards."""
+    from going backwards.
+
+    A stamp more than a second behind or ahead of the current time is not used
+    (`observe` gives None) until enough messages confirm the new timeline
+    (`_Timeline.confirmed`): then a step back is a reboot and a step forward a gap,
+    and time goes on from there. A replayed or forward-dated packet therefore never
+    moves the clock for good: the autopilot's own telemetry, still on the current
+    timeline, cancels it. The first stamp ever heard is taken as it is."""
 
     def __init__(self, period_ms: int):
         self.period_ms = period_ms
@@ -29,16 +62,32 @@ class AutopilotClock:
         self.latest_ap_ms: int | None = None
         self.latest_ms: int | None = None
         self.reboots = 0
+        self.rejected = 0                 # stamps off the current timeline not (yet) used
+        self._candidate: _Timeline | None = None
 
-    def observe(self, ap_time_ms: int) -> tuple[int, bool]:
-        """Boat time of a message stamped ap_time_ms, and whether it revealed a reboot."""
+    def observe(self, ap_time_ms: int) -> tuple[int | None, bool]:
+        """Boat time of a message stamped ap_time_ms (None: not on a timeline we
+        believe, do not use the message), and whether it confirmed a reboot."""
         rebooted = False
-        if self.latest_ap_ms is not None and ap_time_ms < self.latest_ap_ms - REBOOT_BACKSTEP_MS:
-            need = self.latest_ms - ap_time_ms
-            self.offset_ms = -(-need // self.period_ms) * self.period_ms  # ceil to a period multiple
+        latest = self.latest_ap_ms
+        if latest is not None and not latest - REBOOT_BACKSTEP_MS <= ap_time_ms <= latest + FORWARD_STEP_MS:
+            candidate = self._candidate
+            if candidate is not None and candidate.holds(ap_time_ms):
+                candidate.add(ap_time_ms)
+            else:
+                candidate = self._candidate = _Timeline(ap_time_ms)
+            if not candidate.confirmed():
+                self.rejected += 1
+                return None, False
+            self._candidate = None
+            if candidate.first_ms < latest:
+                need = self.latest_ms - candidate.first_ms
+                self.offset_ms = -(-need // self.period_ms) * self.period_ms  # ceil to a period multiple
+                self.reboots += 1
+                rebooted = True
             self.latest_ap_ms = None
-            self.reboots += 1
-            rebooted = True
+        else:
+            self._candidate = None
         boat_ms = ap_time_ms + self.offset_ms
         if self.latest_ap_ms is None or ap_time_ms > self.latest_ap_ms:
             self.latest_ap_ms = ap_time_ms

@@ -1,8 +1,8 @@
 """Thin shell around AutopilotCore: one non-blocking UDP socket, MAVLink 2 framing
 with pymavlink's encoder/parser on raw bytes, and the peer list. Prints nothing.
 
-The socket is bound to listen_host:listen_port; every address that sends a valid
-MAVLink packet becomes a peer and receives all telemetry (like ArduPilot SITL's UDP
+The socket is bound to listen_host:listen_port; every address that sends a whole
+MAVLink frame (good CRC, signed or not) becomes a peer and receives all telemetry (like ArduPilot SITL's UDP
 server port answering its clients). Peers are bounded and expire: at most
 `MAX_PEERS`, the one heard longest ago giving way to a new one, and one silent for
 `PEER_TIMEOUT_S` of sim time is dropped, so one-shot source ports (a probe, a
@@ -29,6 +29,13 @@ from .pty_port import PtyPort
 from .signing import EmulatorSigning
 
 _MAX_DATAGRAM = 65535
+
+
+def _whole_frame(msg) -> bool:
+    """A MAVLink frame with a good CRC: a message, or one refused only for its
+    signature (such a sender is answered, as SITL's UDP port answers it, and gets
+    telemetry it can read but no obedience)."""
+    return msg.get_type() != "BAD_DATA" or msg.reason == "Invalid signature"
 
 
 class AutopilotEmulator:
@@ -135,7 +142,7 @@ class AutopilotEmulator:
                 msgs = parser.parse_buffer(data) or []
             except mav.MAVError:
                 msgs = []
-            if any(m.get_type() != "BAD_DATA" for m in msgs):
+            if any(_whole_frame(m) for m in msgs):
                 self._heard_peer(addr, parser)
             for msg in msgs:
                 if msg.get_type() == "SETUP_SIGNING":

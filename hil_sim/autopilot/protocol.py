@@ -14,6 +14,7 @@ import math
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from onboard.angles import wrap_pi
+from onboard.link.message_checks import non_finite_field
 
 from ..truth import VehicleTruth
 from . import streams as S
@@ -68,19 +69,6 @@ INT32_MAX = 2**31 - 1
 MIN_INTERVAL_US = 1000.0
 
 
-def has_non_finite_float(msg, fields: tuple[str, ...] | None = None) -> bool:
-    """True if a float field (or float array element) of a decoded message is NaN or
-    infinite; only those in `fields` if given."""
-    for name, kind in zip(msg.get_fieldnames(), msg.fieldtypes):
-        if (kind != "float" and kind != "double") or (fields is not None and name not in fields):
-            continue
-        value = getattr(msg, name)
-        values = value if isinstance(value, (list, tuple)) else (value,)
-        if not all(math.isfinite(v) for v in values):
-            return True
-    return False
-
-
 def int_param(value: float, low: int, high: int) -> int | None:
     """A COMMAND_LONG float parameter that carries an integer (a mode, a message id, an
     interval in us), or None when it is not a finite number in [low, high]: ArduPilot
@@ -125,7 +113,7 @@ class AutopilotCore:
         if not self._addressed_to_us(msg):
             return
         kind = msg.get_type()
-        if kind in FINITE_FIELDS and has_non_finite_float(msg, FINITE_FIELDS[kind]):
+        if kind in FINITE_FIELDS and non_finite_field(msg, FINITE_FIELDS[kind]) is not None:
             return
         handler = getattr(self, "_on_" + msg.get_type().lower(), None)
         if handler is not None:

@@ -15,10 +15,12 @@ Two clocks, each for its own job (DESIGN.md "Time"):
 Control policy. The boat process claims the autopilot (wanted mode, armed) at
 start, after the link comes back, and after any silence of more than
 `_HICCUP_S` (a failsafe may have changed the mode meanwhile). If the mode
-changes or the boat is disarmed while the link is healthy, that was a person
-(RC mode switch, ground station) or a failsafe the operator must see: the
-process logs it, hands the RC channels back and does not fight for control
-until the link is lost and regained or the process restarts.
+changes or the boat is disarmed while the link is healthy (said by two heartbeats
+in a row, as the autopilot says a real change), that was a person (RC mode
+switch, ground station) or a failsafe the operator must see: the process logs
+it, hands the RC channels back and does not fight for control until the link is
+lost and regained or the process restarts; if the autopilot returns to the
+wanted mode, armed, by itself (a person's switch back), control resumes.
 
 A client that does not take control (the idle mission) never claims: it never
 asks for a mode or arming and always hands the RC channels back. When the
@@ -146,6 +148,7 @@ class AutopilotClient:
         self._disarm_at_end = False
         self._stood_down = False
         self._handing_over: int | None = None   # the mode we asked the autopilot to take over in
+        self._unconfirmed_state: tuple[int, bool] | None = None   # (mode, armed) said once, not yet twice
         self._mode_backoff = _Backoff(self.ap.retry_initial_s, self.ap.retry_max_s)
         self._arm_backoff = _Backoff(self.ap.retry_initial_s, self.ap.retry_max_s)
         self._set_mode_legacy = False    # DO_SET_MODE unsupported -> SET_MODE message
@@ -241,6 +244,8 @@ class AutopilotClient:
         # we could not hear it), not as it was before the silence.
         mode = int(msg.custom_mode)
         armed = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+        if self._unconfirmed_loss(mode, armed, came_up or hiccup):
+            return
         changed = mode != self.mode or armed != self.armed
         if changed:
             old_mode, old_armed = self.mode_name, self.armed
@@ -251,6 +256,23 @@ class AutopilotClient:
             self._claim_again()
         elif changed:
             self._check_control()
+
+    def _unconfirmed_loss(self, mode: int, armed: bool, reclaiming: bool) -> bool:
+        """True if this heartbeat would take control from us and is the first to say so.
+
+        ArduPilot sends a heartbeat at once when its mode changes and then one a
+        second, so a real change away from the wanted mode or arming is said twice
+        in a row within a second; a single heartbeat that says it between two that
+        do not (a forged or replayed packet) must not make the boat let go and
+        then take control again."""
+        state = (mode, armed)
+        losing = (self.in_control and not reclaiming and not self.standing_down
+                  and state != (self.wanted_mode, True) and mode != self._handing_over)
+        if losing and self._unconfirmed_state != state:
+            self._unconfirmed_state = state
+            return True
+        self._unconfirmed_state = None
+        return False
 
     def _on_ack(self, msg) -> None:
         command, result = int(msg.command), int(msg.result)
@@ -322,8 +344,9 @@ class AutopilotClient:
                 self.released = True
                 self.emit("control_taken_over",
                           f"autopilot now {self.mode_name}, {'armed' if self.armed else 'disarmed'}: "
-                          "not taking control back (operator or failsafe); RC channels handed back. "
-                          "Restart the boat process (or a link loss and return) to resume.",
+                          "not asking for control back (operator or failsafe); RC channels handed back "
+                          f"until the autopilot is {self.wanted_mode_name} and armed again, the link is "
+                          "lost and regained, or the boat process restarts",
                           mode=self.mode_name, armed=self.armed)
 
     def stand_down(self, disarm: bool) -> None:
@@ -521,8 +544,11 @@ class AutopilotClient:
         self.service(now_s)
 
     def on_reboot(self) -> None:
-        """The autopilot restarted: its streams and mode are back to defaults."""
+        """The autopilot restarted: its streams and mode are back to defaults, and
+        what it said of its mode and arming before does not hold any more."""
         self._last_heartbeat_boat_s = None
+        self.mode = self.armed = None
+        self._unconfirmed_state = None
         self.emit("autopilot_reboot", "autopilot rebooted (its time went backwards); "
                   "re-requesting streams, re-checking mode and arming")
         self._claim_again()

@@ -87,9 +87,14 @@ def test_operator_mode_change_while_link_is_healthy_is_respected():
     client.handle_message(heartbeat(MANUAL, True))
     assert client.in_control
     wall.t += 0.5
-    client.handle_message(heartbeat(HOLD, True))             # RC mode switch
+    client.handle_message(heartbeat(HOLD, True))             # RC mode switch: said at once...
+    assert client.in_control and "control_taken_over" not in names(events)
+    wall.t += 0.5
+    client.handle_message(heartbeat(HOLD, True))             # ...and again a second later
     assert not client.in_control and client.released
     assert "control_taken_over" in names(events)
+    said = [m for e, m, _ in events if e == "control_taken_over"][0]
+    assert "not asking for control back" in said and "until the autopilot is MANUAL and armed again" in said
     conn.sent.clear()
     for k in range(50):
         client.after_tick(2.0 + k * 0.1)
@@ -98,6 +103,24 @@ def test_operator_mode_change_while_link_is_healthy_is_respected():
     wall.t += 0.5
     client.handle_message(heartbeat(MANUAL, True))           # operator hands back
     assert client.in_control and not client.released
+
+
+def test_a_forged_hold_heartbeat_between_real_ones_neither_releases_nor_flaps():
+    client, conn, wall, events = make()
+    client.handle_message(heartbeat(MANUAL, True))
+    assert client.in_control
+    before = len(events)
+    for _ in range(20):
+        wall.t += 0.5
+        client.handle_message(heartbeat(HOLD, True))         # forged
+        assert client.in_control and not client.released
+        wall.t += 0.01
+        client.handle_message(heartbeat(MANUAL, True))       # the autopilot's own
+    assert names(events[before:]) == []
+    client.handle_message(heartbeat(MANUAL, False))          # disarmed, once: not yet
+    assert client.in_control
+    client.handle_message(heartbeat(MANUAL, False))
+    assert not client.in_control and "control_taken_over" in names(events)
 
 
 def test_failsafe_mode_change_during_a_link_loss_is_taken_back():

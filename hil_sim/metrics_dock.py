@@ -31,12 +31,12 @@ Definitions (docs/docking.md):
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 from hil_sim.run_log import read_run_log
+from onboard.boat_log import read_records
 from hil_sim.scenario import Scenario, standoff_point_ned
 
 NEAR_CUBE_M = 15.0
@@ -59,16 +59,11 @@ def read_boat_log(path: Path) -> tuple[dict[str, Any] | None, list[dict[str, Any
     start, ticks = None, []
     if not path.exists():
         return None, []
-    with path.open(encoding="utf-8") as handle:
-        for line in handle:
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                continue                     # a torn last line
-            if record.get("type") == "start":
-                start, ticks = record, []
-            elif record.get("type") == "tick":
-                ticks.append(record)
+    for record in read_records(path):
+        if record.get("type") == "start":
+            start, ticks = record, []
+        elif record.get("type") == "tick":
+            ticks.append(record)
     return start, ticks
 
 

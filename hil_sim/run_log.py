@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import IO, Any, Sequence
 
 from hil_sim.truth import VehicleTruth
+from onboard.boat_log import read_records
 
 
 class RunLog:
@@ -69,11 +70,6 @@ def read_run_log(path: str | Path) -> tuple[list[dict[str, Any]], list[dict[str,
     """(boat step records, events). A truncated last line (crash) is skipped."""
     steps: list[dict[str, Any]] = []
     events: list[dict[str, Any]] = []
-    with Path(path).open(encoding="utf-8") as handle:
-        for line in handle:
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            (events if "event" in record else steps).append(record)
+    for record in read_records(path):
+        (events if "event" in record else steps).append(record)
     return steps, events

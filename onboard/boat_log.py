@@ -143,22 +143,64 @@ class JsonLinesLog(GuardedFile):
 
     def __init__(self, path: Path, on_failure: Callable[[Path, str], None] | None = None):
         super().__init__(path, binary=False, on_failure=on_failure)
+        if self.file is not None and _ends_torn(path):
+            self._write("\n")    # end the line a killed run left torn: our first record starts clean
+
 
     def write(self, record: dict) -> None:
         self._write(json.dumps(record, separators=(",", ":"), allow_nan=False) + "\n")
 
 
+def _ends_torn(path: Path) -> bool:
+    """True if a file does not end with a newline (a run was killed mid-line)."""
+    try:
+        with path.open("rb") as handle:
+            if handle.seek(0, 2) == 0:
+                return False
+            handle.seek(-1, 2)
+            return handle.read(1) != b"\n"
+    except OSError:
+        return False
+
+
+# Every record of the boat's log has a "type", every one of the simulator's a "t".
+_RECORD_KEYS = frozenset({"type", "t"})
+
+
+def parse_record_line(line: str) -> dict[str, Any] | None:
+    """The JSON object a log line holds, or None. A line torn by a kill or a power
+    cut holds none; if the process was restarted, its first record may follow the
+    torn bytes on the same line (a log written before the writer ended every torn
+    line, or by another tool), and that record is found and kept: the longest tail
+    of the line that is a JSON object with a record's key (a nested object at the
+    end of the torn record is not one)."""
+    try:
+        record = json.loads(line)
+    except json.JSONDecodeError:
+        record = None
+        start = line.find("{", 1)
+        while start != -1:
+            try:
+                tail = json.loads(line[start:])
+            except json.JSONDecodeError:
+                tail = None
+            if isinstance(tail, dict) and _RECORD_KEYS & tail.keys():
+                record = tail
+                break
+            start = line.find("{", start + 1)
+    return record if isinstance(record, dict) else None
+
+
 def read_records(path: str | Path) -> Iterator[dict[str, Any]]:
-    """Every record of a boat log, in order. A line that is not a JSON object (the
-    torn last line of a process that was killed or lost power) is skipped."""
+    """Every record of a JSON-lines log (the boat's or the simulator's), in order:
+    torn lines are skipped (`parse_record_line`), bytes that are not UTF-8 are
+    replaced rather than stopping the reader."""
     with Path(path).open(encoding="utf-8", errors="replace") as handle:
         for line in handle:
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(record, dict):
+            record = parse_record_line(line)
+            if record is not None:
                 yield record
+
 
 
 def split_runs(records: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:

@@ -13,11 +13,11 @@ autopilots of a field run booted at different times).
 from __future__ import annotations
 
 import bisect
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from onboard.boat_log import parse_record_line
 from onboard.comms.state_message import state_body
 from onboard.monitor.shapes import ShapeBook
 
@@ -51,11 +51,8 @@ def _records(path: Path) -> list[dict[str, Any]]:
     except OSError as exc:
         raise ReplayError(f"{path}: cannot read ({exc.strerror or exc})") from None
     for line in lines:
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            continue                      # a crash's last line
-        if isinstance(record, dict):
+        record = parse_record_line(line)      # a crash's torn line holds none
+        if record is not None:
             records.append(record)
     return records
 

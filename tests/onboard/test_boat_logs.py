@@ -222,3 +222,44 @@ def test_a_full_disk_stops_logging_never_control(tmp_path, fill_first):
              if '"boat"' in line and '"event"' not in line]
     last = steps[-1]
     assert last["armed"] and last["north_m"] > 30, last       # it drove on, in control, to the end
+
+
+def test_a_restart_after_a_torn_line_is_a_run_of_its_own(tmp_path):
+    log = tmp_path / "boat.jsonl"
+    first = [{"type": "start", "boat_id": 2, "period_s": 0.1}, {"type": "tick", "t_s": 0.1}]
+    torn = '{"type": "tick", "t_s": 0.2, "mo'
+    second = [{"type": "start", "boat_id": 2, "period_s": 0.1}, {"type": "tick", "t_s": 0.1}]
+    # what an older writer left: the restart's first record glued to the torn bytes
+    log.write_text("".join(json.dumps(r) + "\n" for r in first) + torn
+                   + "".join(json.dumps(r) + "\n" for r in second))
+    assert list(read_records(log)) == first + second
+    assert [len(run) for run in split_runs(list(read_records(log)))] == [2, 2]
+    # the writer ends a torn line before the restart's first record
+    log.write_text("".join(json.dumps(r) + "\n" for r in first) + torn)
+    restarted = JsonLinesLog(log)
+    for r in second:
+        restarted.write(r)
+    restarted.close()
+    assert log.read_text().count("\n") == 5
+    assert [len(run) for run in split_runs(list(read_records(log)))] == [2, 2]
+    runs = scarab("log", "summary", str(log), "--run", "1")
+    assert runs.returncode == 0, runs.stderr
+
+
+def test_simulator_log_readers_tolerate_a_torn_multibyte_tail(tmp_path):
+    from hil_sim.metrics_dock import read_boat_log
+    from hil_sim.run_log import read_run_log
+    sim = tmp_path / "sim.jsonl"
+    sim.write_bytes(b'{"t": 0.1, "boat": 1}\n{"event": "end", "t": 0.2}\n{"event": "note", "text": "\xc3')
+    steps, events = read_run_log(sim)
+    assert steps == [{"t": 0.1, "boat": 1}] and events == [{"event": "end", "t": 0.2}]
+    boat = tmp_path / "boat-1.jsonl"
+    boat.write_bytes(b'{"type": "start"}\n{"type": "tick", "t_s": 0.1}\n{"type": "tick", "t_s": 0.2, "x": "\xe2\x82')
+    start, ticks = read_boat_log(boat)
+    assert start == {"type": "start"} and ticks == [{"type": "tick", "t_s": 0.1}]
+
+
+def test_a_nested_object_at_the_end_of_a_torn_record_is_no_record():
+    from onboard.boat_log import parse_record_line
+    assert parse_record_line('{"type": "tick", "cmd": {"steer": 1}') is None
+    assert parse_record_line('{"type": "ti{"type": "start", "n": {"a": 1}}\n') == {"type": "start", "n": {"a": 1}}

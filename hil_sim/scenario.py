@@ -15,9 +15,16 @@ from typing import Any
 import yaml
 
 from hil_sim.physics.environment import EnvironmentConfigError, environment_config_from_mapping
+from hil_sim.physics.hull import BoatModelError, load_boat_model
 from hil_sim.sensing.relative_sensor import SensingConfigError, relative_sensor_config_from_mapping
+from onboard.config_reader import FileTextError, read_text_file
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
+
+
+# Physics steps of 1 ms at the finest: a faster rate only multiplies the work per
+# control step (10^8 substeps at 1 GHz) without a hull that needs it.
+MAX_PHYSICS_RATE_HZ = 1000.0
 
 
 class ScenarioError(ValueError):
@@ -99,13 +106,16 @@ class Scenario:
 def resolve_scenario_path(name_or_path: str) -> Path:
     """A bare name like `line` means the packaged scenario; anything else is a path."""
     candidate = Path(name_or_path)
+    packaged = SCENARIO_DIR / f"{name_or_path}.yaml"
+    bare_name = "/" not in name_or_path and candidate.suffix not in (".yaml", ".yml")
+    if bare_name and packaged.is_file():
+        return packaged           # a folder of that name in the working directory is no scenario
     if candidate.suffix in (".yaml", ".yml") or candidate.exists():
+        if candidate.is_dir():
+            raise ScenarioError(f"{name_or_path}: is a folder, expected a scenario YAML file")
         if not candidate.exists():
             raise ScenarioError(f"{name_or_path}: no such scenario file")
         return candidate
-    packaged = SCENARIO_DIR / f"{name_or_path}.yaml"
-    if packaged.exists():
-        return packaged
     known = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml")))
     raise ScenarioError(f"unknown scenario {name_or_path!r}; known scenarios: {known} (or give a path)")
 
@@ -134,7 +144,7 @@ class _Reader:
         return self.data[key]
 
     def number(self, key: str, default: float | None = None, *, minimum: float | None = None,
-               positive: bool = False) -> float:
+               maximum: float | None = None, positive: bool = False) -> float:
         value = self._get(key, default, default is None)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise self.error(key, f"expected a number, got {value!r}")
@@ -142,6 +152,8 @@ class _Reader:
             raise self.error(key, f"expected a number > 0, got {value!r}")
         if minimum is not None and value < minimum:
             raise self.error(key, f"expected a number >= {minimum}, got {value!r}")
+        if maximum is not None and value > maximum:
+            raise self.error(key, f"expected a number <= {maximum}, got {value!r}")
         return float(value)
 
     def integer(self, key: str, default: int | None = None, *, minimum: int | None = None) -> int:
@@ -188,15 +200,17 @@ class _Reader:
 def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
     path = resolve_scenario_path(name_or_path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(read_text_file(path, "scenario YAML file"))
+    except FileTextError as exc:
+        raise ScenarioError(str(exc)) from None
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
+        raise ScenarioError(f"{path}: not valid YAML: {exc}".splitlines()[0]) from None
     top = _Reader(data, str(path))
     name = top.text("name", path.stem)
     description = top.text("description", "")
     scenario_seed = top.integer("seed", 0, minimum=0)
     duration_s = top.number("duration_s", positive=True)
-    physics_rate_hz = top.number("physics_rate_hz", 50.0, minimum=50.0)
+    physics_rate_hz = top.number("physics_rate_hz", 50.0, minimum=50.0, maximum=MAX_PHYSICS_RATE_HZ)
     control_period_s = top.number("control_period_s", 0.1, positive=True)
     home = top.child("home", required=False)
     home_lat = home.number("lat_deg", 32.7060)   # Lake Arlington, TX (UTARI's home waters)
@@ -277,7 +291,7 @@ def _listed_boats(top: "_Reader", path: Path, shared_boat_config: dict[str, Any]
         own_config = reader.mapping("boat_config")
         boats.append(BoatSpec(
             boat_id=boat_id,
-            model=reader.text("model", "bay"),
+            model=_boat_model(reader),
             start=boat_start,
             gps_enabled=reader.flag("gps", True),
             params_file=_params_file(reader.text("params_file", ""), path),
@@ -286,6 +300,17 @@ def _listed_boats(top: "_Reader", path: Path, shared_boat_config: dict[str, Any]
         ))
         reader.finish()
     return boats
+
+
+def _boat_model(reader: "_Reader") -> str:
+    """The `model` key: a built-in boat's name or a boat YAML path, checked here so a
+    wrong one stops the run before any process starts."""
+    model = reader.text("model", "bay")
+    try:
+        load_boat_model(model)
+    except BoatModelError as exc:
+        raise reader.error("model", str(exc)) from None
+    return model
 
 
 def _params_file(text: str, scenario_path: Path) -> str | None:
@@ -313,7 +338,7 @@ def _fleet_boats(reader: "_Reader", shared_boat_config: dict[str, Any],
             or not all(isinstance(v, (int, float)) and v > 0 for v in box)):
         raise reader.error("start_box_m", f"expected [north_extent_m, east_extent_m], got {box!r}")
     separation = reader.number("min_start_separation_m", 5.0, positive=True)
-    model = reader.text("model", "bay")
+    model = _boat_model(reader)
     gps = reader.flag("gps", True)
     compass = reader.text("compass_offsets", "none", choices=("none", "random"))
     reader.finish()

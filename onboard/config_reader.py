@@ -323,23 +323,38 @@ def build(s: Section, cls, values: dict[str, Any]) -> Any:
 # --------------------------------------------------------------------------- files
 
 
+class FileTextError(ValueError):
+    """One-line reason a text file cannot be read (missing, a folder, unreadable, not UTF-8)."""
+
+
+def read_text_file(path: str | Path, kind: str = "YAML file") -> str:
+    """A file's text; FileTextError naming the file when it is missing, a folder,
+    unreadable, or not UTF-8 (a binary or latin-1 file). Every loader of config,
+    scenarios, shapes, boat models and gains reads through here."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise FileTextError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise FileTextError(f"{path}: is a folder, expected a {kind}") from None
+    except OSError as exc:
+        raise FileTextError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileTextError(f"{path}: not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r}); "
+                            f"expected a {kind} saved as UTF-8") from None
+
+
 def read_yaml_file(path: str | Path, what: str = "at least boat_id and mission") -> Any:
     """A YAML file's document; ConfigError (one line) when it cannot be read or
     parsed, is not UTF-8 text, or is empty."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a folder, expected a YAML file") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r}); "
-                          "save it as UTF-8") from None
+        text = read_text_file(path)
+    except FileTextError as exc:
+        raise ConfigError(str(exc)) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from onboard.config_reader import FileTextError, read_text_file
 from onboard.formation.shapes import Shape, ShapeError, load_shape, shape_from_dict
 
 GAINS_FORMAT = "scarab-formation-gains"
@@ -361,9 +362,9 @@ def load_gains(path: str | Path) -> GainDesign:
     """Read and re-check a gains file (kernel residual, sparsity); no solver needed."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise GainDesignError(f"{path}: cannot read: {exc.strerror}") from None
+        data = json.loads(read_text_file(path, "gains JSON file"))
+    except FileTextError as exc:
+        raise GainDesignError(str(exc)) from None
     except json.JSONDecodeError as exc:
         raise GainDesignError(f"{path}: not valid JSON: {exc}") from None
     return gains_from_dict(data, where=str(path))

@@ -41,6 +41,8 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
+from onboard.config_reader import FileTextError, read_text_file
+
 SHAPES_PACKAGE = "onboard.formation"
 SHAPES_DIR = "shapes"
 GRAPH_TYPES = ("complete", "knn", "visible", "edges")
@@ -348,9 +350,9 @@ def load_shape(name_or_path: str | Path) -> Shape:
     """Read and validate a shape YAML (a path, or a shipped shape's name)."""
     path = resolve_shape_path(name_or_path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = yaml.safe_load(read_text_file(path, "shape YAML file"))
     except yaml.YAMLError as exc:
         raise ShapeError(f"{path}: not valid YAML: {exc}".splitlines()[0]) from None
-    except OSError as exc:
-        raise ShapeError(f"{path}: cannot read: {exc.strerror}") from None
+    except FileTextError as exc:
+        raise ShapeError(str(exc)) from None
     return shape_from_dict(data, source=str(path))

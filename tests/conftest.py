@@ -10,3 +10,9 @@ TESTS = Path(__file__).resolve().parent
 for path in (TESTS / "harness", TESTS.parent):
     if str(path) not in sys.path:
         sys.path.insert(0, str(path))
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fuzz-frames", type=int, default=None,
+                     help="MAVLink fuzz frames per target (default 100000, or SCARAB_FUZZ_FRAMES); "
+                          "10000000 for the long run (the tests marked slow use it)")

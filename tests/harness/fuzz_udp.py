@@ -18,6 +18,21 @@ def fuzz_frames(config) -> int:
     return value
 
 
+LONG_FRAMES = 10_000_000
+
+
+def fuzz_runs(config, long_run: bool) -> int:
+    """Frames for the default fuzz test (skipped when a long count was asked for: the
+    slow test runs it) or for the slow one (at least 10 million)."""
+    import pytest
+    frames = fuzz_frames(config)
+    if long_run:
+        return max(frames, LONG_FRAMES)
+    if frames > 1_000_000:
+        pytest.skip("a long fuzz count: the test marked slow runs it")
+    return frames
+
+
 def udp_receive_drops() -> int:
     """UDP datagrams the kernel dropped for a full receive buffer, in this namespace."""
     lines = [line.split() for line in open("/proc/net/snmp") if line.startswith("Udp:")]

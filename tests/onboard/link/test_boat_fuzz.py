@@ -19,7 +19,7 @@ import time
 import pytest
 
 from boat_harness import read_log, start_boat, start_sim, write_config
-from fuzz_udp import fuzz_frames, udp_receive_drops
+from fuzz_udp import fuzz_runs, udp_receive_drops
 from hil_sim.run_log import read_run_log
 from mavlink_fuzz import FrameMaker
 from rf_harness import free_port_block
@@ -145,13 +145,10 @@ def fuzz_the_boat(tmp_path, frames: int):
 
 @pytest.mark.timeout(300)
 def test_boat_survives_fuzz(tmp_path, pytestconfig):
-    frames = fuzz_frames(pytestconfig)
-    if frames > 1_000_000:
-        pytest.skip("the long fuzz runs as test_boat_survives_ten_million_frames (slow)")
-    fuzz_the_boat(tmp_path, frames)
+    fuzz_the_boat(tmp_path, fuzz_runs(pytestconfig, long_run=False))
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(3 * 3600)
 def test_boat_survives_ten_million_frames(tmp_path, pytestconfig):
-    fuzz_the_boat(tmp_path, max(fuzz_frames(pytestconfig), 10_000_000))
+    fuzz_the_boat(tmp_path, fuzz_runs(pytestconfig, long_run=True))

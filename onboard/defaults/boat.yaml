@@ -85,6 +85,7 @@ mission:
   #   integral_limit_m: 4.0    # cap of sigma*y_int: crab up to atan(4/6) = 34 deg
   # at_end: hold               # hold: come back if drifted out of the radius; stop: neutral, drift
   # hold_speed_mps: 0.5        # speed used to return to the last waypoint when holding
+  # resume_cross_track_m: 10    # alongside a leg this close at start (a restart): follow it on from there
   # A heading run (a field check of the heading loop and the speed map, no GPS):
   # type: heading
   # heading_deg: 90.0          # required

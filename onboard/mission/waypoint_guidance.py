@@ -4,7 +4,10 @@ plug-in around it is onboard/mission/waypoints.py.
 
 Like ArduPilot's AUTO, the first leg starts where the boat is when the mission
 starts (unless `start_from_current_position: false`), so a boat put in the
-water anywhere first drives onto the line. A leg is done when the boat is
+water anywhere first drives onto the line. A boat that starts alongside one of
+the legs (between its ends, within `resume_cross_track_m` of it) is taken to be
+on its way already, a process restarted mid-mission say, and follows that leg on
+from where it stands instead of going back to the first waypoint. A leg is done when the boat is
 inside the acceptance radius of its end point or has passed the line through
 that point square to the leg (so an overshoot wide of the radius does not make
 it circle back).
@@ -51,6 +54,21 @@ def build_legs(start: Point | None, waypoints: tuple[Point, ...], acceptance_rad
     return legs
 
 
+def resume_leg(position: Point, waypoints: tuple[Point, ...], within_m: float) -> int | None:
+    """Index k of the waypoint a leg (waypoints[k] -> waypoints[k+1]) starts at that
+    `position` stands alongside: between its ends and within `within_m` of its line;
+    the nearest such leg (the earliest of equals), or None."""
+    best: tuple[float, int] | None = None
+    for k, (a, b) in enumerate(zip(waypoints, waypoints[1:])):
+        length = distance_m(a, b)
+        if length <= 1e-6:
+            continue
+        along, cross = path_frame_errors(a, bearing_rad(a, b), position)
+        if 0.0 < along < length and abs(cross) <= within_m and (best is None or abs(cross) < best[0]):
+            best = (abs(cross), k)
+    return None if best is None else best[1]
+
+
 @dataclass(frozen=True, slots=True)
 class WaypointsConfig:
     """`mission:` of a waypoint mission (docs/boat-process.md has every key)."""
@@ -60,6 +78,7 @@ class WaypointsConfig:
     guidance: GuidanceConfig = GuidanceConfig()
     at_end: str = setting("hold", choices=("hold", "stop"))
     hold_speed_mps: float = setting(0.5, gt=0)          # to come back inside the radius when holding
+    resume_cross_track_m: float = setting(10.0, ge=0)   # alongside a leg this close: resume it (0: never)
 
     def __post_init__(self):
         if len(self.waypoints_ned_m) < 2 and not self.start_from_current_position:
@@ -76,14 +95,22 @@ class WaypointGuidance:
         self.started = False
         self.complete = False
         self._holding_in_radius = True
+        self.resumed_leg: int | None = None   # the configured leg it joined where it stood
 
     @property
     def final_waypoint(self) -> Point:
         return self.cfg.waypoints_ned_m[-1]
 
     def start(self, position_ne: Point) -> None:
-        start = position_ne if self.cfg.start_from_current_position else None
-        self.legs = build_legs(start, self.cfg.waypoints_ned_m, self.cfg.guidance.acceptance_radius_m)
+        waypoints = self.cfg.waypoints_ned_m
+        radius = self.cfg.guidance.acceptance_radius_m
+        self.resumed_leg = (resume_leg(position_ne, waypoints, self.cfg.resume_cross_track_m)
+                            if self.cfg.resume_cross_track_m > 0 else None)
+        if self.resumed_leg is not None:
+            self.legs = build_legs(None, waypoints[self.resumed_leg:], radius)
+        else:
+            start = position_ne if self.cfg.start_from_current_position else None
+            self.legs = build_legs(start, waypoints, radius)
         self.leg_index = 0
         self.los.reset()
         self.started = True

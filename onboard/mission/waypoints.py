@@ -38,7 +38,13 @@ class WaypointsMission(Mission):
         return self.host.telemetry.own_state()
 
     def step(self, state: OwnState, now_s: float, dt_s: float) -> Guidance:
+        started = self.guidance.started
         self.status = status = self.guidance.step(state, dt_s)
+        leg = self.guidance.resumed_leg
+        if not started and leg is not None:
+            self.host.emit("mission_resumed", f"alongside the leg from waypoint {leg} to {leg + 1}: "
+                           "following it on from here (not going back to the first waypoint)",
+                           from_waypoint=leg, north_m=state.north_m, east_m=state.east_m)
         return Guidance(status.active, status.heading_cmd_rad, status.speed_cmd_mps)
 
     def tick_fields(self, now_s: float, state: OwnState | None) -> dict[str, Any]:

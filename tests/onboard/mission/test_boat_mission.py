@@ -126,3 +126,29 @@ def test_single_waypoint_already_reached_completes_immediately():
     mission = WaypointGuidance(_cfg(waypoints_ned_m=[[1, 0]]))
     st = mission.step(_state(0.0, 0.0, 0.0), 0.1)
     assert st.complete and st.phase == "hold" and not st.active
+
+
+def test_resume_leg_finds_the_leg_the_boat_stands_alongside():
+    from onboard.mission.waypoint_guidance import resume_leg
+    path = ((0.0, 0.0), (50.0, 0.0), (50.0, 50.0), (50.0, 50.0), (0.0, 50.0))
+    assert resume_leg((20.0, 2.0), path, 10.0) == 0
+    assert resume_leg((48.0, 30.0), path, 10.0) == 1
+    assert resume_leg((20.0, 47.0), path, 10.0) == 3              # a zero-length leg is skipped
+    assert resume_leg((-5.0, 0.0), path, 10.0) is None           # behind the first waypoint
+    assert resume_leg((20.0, 25.0), path, 10.0) is None          # off every leg
+    assert resume_leg((45.0, 5.0), path, 10.0) == 0              # nearest of two: 5 m from leg 0, 5 m from 1
+
+
+def test_a_restarted_boat_mid_leg_goes_on_and_does_not_turn_back():
+    """Killed 22 m down the second leg and restarted: the mission follows the second
+    leg on from there; it neither drives back to waypoint 0 nor turns round."""
+    cfg = _cfg(waypoints_ned_m=[[0, 0], [60, 0], [60, 100]])
+    guidance = WaypointGuidance(cfg)
+    first = guidance.step(_state(60.5, 22.0, math.pi / 2), 0.1)
+    assert guidance.resumed_leg == 1 and first.leg_count == 1
+    track = run_kinematic(guidance, start=(60.5, 22.0, math.pi / 2), seconds=80.0)
+    easts = [e for _, _, e, _ in track]
+    assert min(easts) >= 21.0                                    # never went back along the leg
+    assert track[-1][3].complete
+    fresh = WaypointGuidance(_cfg(waypoints_ned_m=[[0, 0], [60, 0], [60, 100]], resume_cross_track_m=0))
+    assert fresh.step(_state(60.5, 22.0, math.pi / 2), 0.1).leg_count == 3   # 0: back to waypoint 0 first

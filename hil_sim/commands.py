@@ -109,6 +109,9 @@ def add_swarm_command(subparsers) -> None:
     swarm.add_argument("--signing-key", default=None, metavar="FILE",
                        help="MAVLink 2 signing on the autopilot links: the emulated autopilots and "
                        "every boat (autopilot.signing_key) use this key")
+    swarm.add_argument("--kill-boat", action="append", default=[], metavar="BOAT:AT_S",
+                       help="SIGKILL boat BOAT's process at sim time AT_S and restart it at once, as "
+                       "systemd would (a crash test; repeatable)")
     swarm.add_argument("--rf", action="store_true",
                        help="the boats on the Zenoh bus (loopback only; needs the [rf] extra), so "
                        "`scarab monitor --rf-config DIR/shore-rf.yaml` can watch and command them")

@@ -4,6 +4,9 @@ Starts the simulator and one boat process per boat as separate OS processes
 (the boat processes are the exact onboard code, talking MAVLink over UDP to
 the emulated autopilots), waits for the run to end or for Ctrl-C, stops every
 process cleanly, then writes DIR/metrics.json and the plots from the logs.
+`--kill-boat BOAT:AT_S` SIGKILLs a boat's process once the simulator's log has
+reached AT_S and starts it again at once with the same config, as systemd's
+Restart= would (its log appends a new run; metrics.json lists the kills).
 
 Files in DIR:
   boat-<i>.yaml      the config each boat process was started with
@@ -113,6 +116,37 @@ def _scenario_started(sim_log: Path) -> bool:
         return False
 
 
+def parse_kills(texts: list[str] | None) -> list[tuple[int, float]]:
+    """`--kill-boat BOAT:AT_S` values as (boat id, sim seconds), in time order."""
+    kills = []
+    for text in texts or []:
+        try:
+            boat, at = text.split(":")
+            kills.append((int(boat), float(at)))
+        except ValueError:
+            raise ValueError(f"--kill-boat: expected BOAT:AT_S (e.g. 3:40), got {text!r}") from None
+    return sorted(kills, key=lambda k: k[1])
+
+
+def _sim_time_s(sim_log: Path) -> float | None:
+    """Sim time of the last whole record of the simulator's log (flushed every wall second)."""
+    try:
+        with sim_log.open("rb") as f:
+            size = f.seek(0, 2)
+            f.seek(max(0, size - 8192))
+            tail = f.read().split(b"\n")[:-1]
+    except OSError:
+        return None
+    for line in reversed(tail):
+        try:
+            t = json.loads(line).get("t")
+        except ValueError:
+            continue
+        if isinstance(t, (int, float)):
+            return float(t)
+    return None
+
+
 def _cpu_seconds(pid: int) -> float | None:
     """User + system CPU time of a live process (Linux /proc); None elsewhere."""
     try:
@@ -177,6 +211,15 @@ def swarm_command(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"scarab swarm: {exc}", file=sys.stderr)
         return 2
+    try:
+        kills_wanted = parse_kills(getattr(args, "kill_boat", None))
+    except ValueError as exc:
+        print(f"scarab swarm: {exc}", file=sys.stderr)
+        return 2
+    unknown = sorted({b for b, _ in kills_wanted} - {spec.boat_id for spec in scenario.boats})
+    if unknown:
+        print(f"scarab swarm: --kill-boat: scenario {scenario.name} has no boat {unknown[0]}", file=sys.stderr)
+        return 2
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     rf = getattr(args, "rf", False)
@@ -237,20 +280,42 @@ def swarm_command(args: argparse.Namespace) -> int:
     sim = subprocess.Popen(_python_command(*sim_args), env=env, start_new_session=own_sessions)
     boats: list[tuple[int, subprocess.Popen]] = []
     boat_cpu_s: dict[int, float] = {}
+    boat_cpu_before: dict[int, float] = {}     # CPU of a boat's killed processes
     boat_cpu_at_start: dict[int, float] = {}
     boats_started_wall = last_sample_wall = time.monotonic()
     interrupted = False
+    config_of = {spec.boat_id: path for spec, path in zip(scenario.boats, config_paths)}
+
+    def start_boat(boat_id: int, mode: str) -> subprocess.Popen:
+        with (out_dir / f"boat-{boat_id}.out").open(mode) as out_file:
+            process = subprocess.Popen(_python_command("boat", "--config", str(config_of[boat_id])),
+                                       stdout=out_file, stderr=subprocess.STDOUT, env=env,
+                                       start_new_session=own_sessions)
+        if args.speed is None:
+            _yield_to_simulator(process.pid)
+        return process
+
+    kills = list(kills_wanted)
+    killed: list[dict[str, Any]] = []
     try:
-        for spec, path in zip(scenario.boats, config_paths):
-            out_file = (out_dir / f"boat-{spec.boat_id}.out").open("w")
-            boats.append((spec.boat_id, subprocess.Popen(
-                _python_command("boat", "--config", str(path)), stdout=out_file,
-                stderr=subprocess.STDOUT, env=env, start_new_session=own_sessions)))
-            if args.speed is None:
-                _yield_to_simulator(boats[-1][1].pid)
+        for spec in scenario.boats:
+            boats.append((spec.boat_id, start_boat(spec.boat_id, "w")))
         reported_dead: set[int] = set()
         boats_started_wall = last_sample_wall = time.monotonic()
         while sim.poll() is None:
+            now_sim_s = _sim_time_s(out_dir / "sim.jsonl") if kills else None
+            while kills and now_sim_s is not None and now_sim_s >= kills[0][1]:
+                # SIGKILL, then start it again at once, as systemd's Restart= would
+                boat_id, _ = kills.pop(0)
+                index = [b for b, _ in boats].index(boat_id)
+                process = boats[index][1]
+                boat_cpu_before[boat_id] = boat_cpu_s.get(boat_id, 0.0)
+                process.kill()
+                process.wait()
+                killed.append({"boat": boat_id, "at_sim_s": now_sim_s, "wall_s": round(time.time(), 3)})
+                print(f"\nscarab swarm: killed boat {boat_id} (SIGKILL) at sim {now_sim_s:.1f} s; "
+                      "restarting it", file=sys.stderr, flush=True)
+                boats[index] = (boat_id, start_boat(boat_id, "a"))
             # once the scenario has started, the boats' CPU is their control work,
             # not their start-up: the baseline is the first sample after that
             taking_baseline = not boat_cpu_at_start and _scenario_started(out_dir / "sim.jsonl")
@@ -258,7 +323,7 @@ def swarm_command(args: argparse.Namespace) -> int:
                 # sampled while alive: /proc forgets a process once it is reaped
                 cpu = _cpu_seconds(process.pid) if process.poll() is None else None
                 if cpu is not None:
-                    boat_cpu_s[boat_id] = cpu
+                    boat_cpu_s[boat_id] = boat_cpu_before.get(boat_id, 0.0) + cpu
                     last_sample_wall = time.monotonic()
             if taking_baseline:
                 boat_cpu_at_start = dict(boat_cpu_s)
@@ -288,8 +353,10 @@ def swarm_command(args: argparse.Namespace) -> int:
                         if used_s and boats_wall_s > 0 else None)
     from hil_sim.metrics import write_metrics
     try:
-        metrics = write_metrics(scenario, out_dir, completed=not interrupted,
-                                extra={"cpu_per_boat_pct": cpu_per_boat_pct})
+        extra: dict[str, Any] = {"cpu_per_boat_pct": cpu_per_boat_pct}
+        if kills_wanted:
+            extra["boats_killed"] = killed
+        metrics = write_metrics(scenario, out_dir, completed=not interrupted, extra=extra)
     except Exception as exc:
         print(f"scarab swarm: could not compute metrics: {exc}", file=sys.stderr)
         return 1

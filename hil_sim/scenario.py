@@ -230,7 +230,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
         radius_m=end.number("radius_m", 3.0, positive=True),
         hold_s=end.number("hold_s", 10.0, minimum=0.0))
     end.finish()
-    metrics = top.mapping("metrics")
+    metrics = _metrics(top.child("metrics", required=False))
     sensing = top.mapping("sensing")
     cube = top.mapping("cube")
     fidelity = sensing.get("fidelity", "none")
@@ -300,6 +300,27 @@ def _listed_boats(top: "_Reader", path: Path, shared_boat_config: dict[str, Any]
         ))
         reader.finish()
     return boats
+
+
+# What each kind of metrics.json reads from the scenario's `metrics:` (hil_sim/metrics.py).
+METRICS_KEYS: dict[str, tuple[str, ...]] = {
+    "line": ("settle_along_track_m", "end_margin_m"),
+    "formation": ("tolerance_m", "hull_radius_m"),
+    "dock": (),
+}
+
+
+def _metrics(reader: "_Reader") -> dict[str, Any]:
+    """`metrics:` checked now, so a wrong key or value stops the run before it starts
+    rather than the figures after it."""
+    kind = reader.text("kind", "line", choices=tuple(METRICS_KEYS))
+    out: dict[str, Any] = {"kind": kind} if "kind" in reader.data else {}
+    for key in METRICS_KEYS[kind]:
+        if key in reader.data:
+            out[key] = reader.number(key, minimum=0.0)
+    reader.used.update(METRICS_KEYS[kind])
+    reader.finish()
+    return out
 
 
 def _boat_model(reader: "_Reader") -> str:

@@ -84,7 +84,9 @@ def camera_rig_spec(sensing: dict[str, Any], where: str = "sensing") -> CameraRi
         width = int(_number(raw.get("width_px", 1280), f"{at}.width_px", minimum=16))
         height = int(_number(raw.get("height_px", 720), f"{at}.height_px", minimum=16))
         rate = _number(raw.get("rate_hz", 10.0), f"{at}.rate_hz", minimum=0.1)
-        name = str(raw.get("name", f"camera{index}"))
+        name = raw.get("name", f"camera{index}")
+        if not isinstance(name, str) or not name:
+            raise CameraRigError(f"{at}.name: expected text, got {name!r}")
         info = CameraInfo(name, CameraIntrinsics.from_hfov(width, height, hfov), _mount(yaw))
         try:
             cameras.append(RigCamera(info, rate_hz=rate, effects=effects))

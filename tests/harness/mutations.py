@@ -62,3 +62,14 @@ def broken(draw, doc: Any, skip: frozenset[str] = frozenset()) -> tuple[Any, str
     parent = _get(out, path[:-1])
     parent[path[-1]] = _wrong_value(parent[path[-1]])
     return out, named_key(path)
+
+
+def assert_refused(load, error_type: type[Exception], source: str, key: str | None = None) -> str:
+    """`load()` must raise `error_type` with one line that names `source` (and `key`)."""
+    import pytest
+    with pytest.raises(error_type) as info:
+        load()
+    message = str(info.value)
+    assert "\n" not in message and source in message, message
+    assert key is None or key in message, (key, message)
+    return message

@@ -15,7 +15,7 @@ hypothesis = pytest.importorskip("hypothesis", reason="hypothesis is a [test] de
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
 from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path  # noqa: E402
-from mutations import broken  # noqa: E402
+from mutations import assert_refused, broken  # noqa: E402
 
 BASES = {name: yaml.safe_load(resolve_scenario_path(name).read_text()) for name in ("line", "raft-2x3", "dock")}
 PROPERTY = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -39,11 +39,7 @@ def test_a_broken_scenario_is_refused_naming_the_key(name):
     @given(broken(BASES[name], skip=frozenset({"boat_config"})))
     def check(case):
         doc, key = case
-        with pytest.raises(ScenarioError) as info:
-            _load(doc)
-        message = str(info.value)
-        assert "\n" not in message and "s.yaml" in message
-        assert key in message, (key, message)
+        assert_refused(lambda: _load(doc), ScenarioError, "s.yaml", key)
     check()
 
 
@@ -53,6 +49,4 @@ def test_any_bytes_as_a_scenario_file_give_one_line(content):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "s.yaml"
         path.write_bytes(content)
-        with pytest.raises(ScenarioError) as info:
-            load_scenario(str(path))
-        assert "\n" not in str(info.value) and str(path) in str(info.value)
+        assert_refused(lambda: load_scenario(str(path)), ScenarioError, str(path))

@@ -14,7 +14,7 @@ import yaml
 hypothesis = pytest.importorskip("hypothesis", reason="hypothesis is a [test] dependency")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
-from mutations import broken  # noqa: E402
+from mutations import assert_refused, broken  # noqa: E402
 from onboard.config import ConfigError, config_from_mapping, load_config  # noqa: E402
 from onboard.formation.shapes import ShapeError, shape_from_dict  # noqa: E402
 
@@ -37,22 +37,14 @@ def test_the_bases_are_valid():
 @given(broken(BASE, skip=FREE_FORM))
 def test_a_broken_boat_config_is_refused_naming_the_key(case):
     doc, key = case
-    with pytest.raises(ConfigError) as info:
-        config_from_mapping(doc, "boat.yaml")
-    message = str(info.value)
-    assert "\n" not in message and message.startswith("boat.yaml")
-    assert key in message, (key, message)
+    assert_refused(lambda: config_from_mapping(doc, "boat.yaml"), ConfigError, "boat.yaml", key)
 
 
 @PROPERTY
 @given(broken(SHAPE))
 def test_a_broken_shape_is_refused_naming_the_key(case):
     doc, key = case
-    with pytest.raises(ShapeError) as info:
-        shape_from_dict(doc, "shape.yaml")
-    message = str(info.value)
-    assert "\n" not in message and message.startswith("shape.yaml")
-    assert key in message, (key, message)
+    assert_refused(lambda: shape_from_dict(doc, "shape.yaml"), ShapeError, "shape.yaml", key)
 
 
 @settings(max_examples=200, deadline=None)
@@ -61,9 +53,4 @@ def test_any_bytes_as_a_config_file_give_one_line(content):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "boat.yaml"
         path.write_bytes(content)
-        try:
-            load_config(path)
-        except ConfigError as exc:
-            assert "\n" not in str(exc) and str(path) in str(exc)
-        else:
-            pytest.fail(f"{content!r} was taken as a boat config")
+        assert_refused(lambda: load_config(path), ConfigError, str(path))

@@ -122,3 +122,33 @@ def test_process_async_runs_off_the_loop():
     finally:
         vision.close()
     assert all(r.cube_fix is not None for r in results) and ticks > 3
+
+
+@pytest.mark.parametrize("image, reason", [
+    (np.zeros((0, 0), np.uint8), "too small"),
+    (np.zeros((720, 0), np.uint8), "too small"),
+    (np.zeros((4096, 4096), np.uint8), "calibrated for 1280x720"),     # oversized
+])
+def test_empty_and_oversized_frames_give_no_fix(pipeline, image, reason):
+    result = pipeline.process(_frame(image), ATT)
+    assert result.cube_fix is None and result.neighbours == ()
+    assert result.error is not None and reason in result.error
+
+
+def test_random_bytes_and_absurd_sizes_on_the_frame_stream():
+    from onboard.perception.wire import PACKET_HEADER, WireError
+    rng = np.random.default_rng(5)
+    decoder = PacketDecoder()
+    for _ in range(300):
+        try:
+            packets = decoder.feed(rng.integers(0, 256, int(rng.integers(1, 4000)), dtype=np.uint8).tobytes())
+        except WireError:
+            decoder = PacketDecoder()
+            continue
+        for packet in packets:
+            try:
+                frame_from_packet(packet)
+            except FrameError:
+                pass
+    with pytest.raises(WireError, match="out of range"):
+        PacketDecoder().feed(PACKET_HEADER.pack(10, 0xFFFFFFFF) + b"{}")     # a 4 GiB frame announced

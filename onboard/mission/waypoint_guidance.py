@@ -106,6 +106,8 @@ class WaypointGuidance:
         radius = self.cfg.guidance.acceptance_radius_m
         self.resumed_leg = (resume_leg(position_ne, waypoints, self.cfg.resume_cross_track_m)
                             if self.cfg.resume_cross_track_m > 0 else None)
+        if self.resumed_leg == 0 and distance_m(position_ne, waypoints[0]) <= radius:
+            self.resumed_leg = None    # at the first waypoint: a fresh start takes the same path
         if self.resumed_leg is not None:
             self.legs = build_legs(None, waypoints[self.resumed_leg:], radius)
         else:

@@ -152,3 +152,9 @@ def test_a_restarted_boat_mid_leg_goes_on_and_does_not_turn_back():
     assert track[-1][3].complete
     fresh = WaypointGuidance(_cfg(waypoints_ned_m=[[0, 0], [60, 0], [60, 100]], resume_cross_track_m=0))
     assert fresh.step(_state(60.5, 22.0, math.pi / 2), 0.1).leg_count == 3   # 0: back to waypoint 0 first
+
+
+def test_a_boat_at_the_first_waypoint_starts_afresh():
+    guidance = WaypointGuidance(_cfg())
+    guidance.step(_state(0.12, 0.01, 0.0), 0.1)        # inside waypoint 0's radius, just down the leg
+    assert guidance.resumed_leg is None and guidance.legs == [((0.0, 0.0), (200.0, 0.0))]

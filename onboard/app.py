@@ -454,6 +454,7 @@ class BoatProcess:
         if self.signing is not None:
             self.signing.save()
             extra["signing_rejected"] = self.signing.rejected
+        extra.update(self._rejected)       # autopilot messages not used (only when there were any)
         self.emit("shutdown", f"stopped after {self.ticks} control ticks"
                   + ("; asked the autopilot for HOLD" if self.cfg.on_exit == "hold_mode" else ""),
                   ticks=self.ticks, rx_messages=self.conn.rx_messages, tx_messages=self.conn.tx_messages,

@@ -77,7 +77,7 @@ def test_formation_needs_steer_throttle(gains):
 
 def test_missing_or_bad_gains_file(gains, tmp_path):
     msg = _error(formation_config(tmp_path / "nope.json"))
-    assert "mission.formation.gains_file" in msg and "nope.json" in msg and "cannot read" in msg
+    assert "mission.formation.gains_file" in msg and "nope.json" in msg and "no such file" in msg
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     assert "not valid JSON" in _error(formation_config(bad))

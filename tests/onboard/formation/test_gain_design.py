@@ -161,7 +161,7 @@ def test_gains_file_is_rechecked_on_load(tmp_path, design_for):
     path.write_text("{not json")
     with pytest.raises(GainDesignError, match="not valid JSON"):
         load_gains(path)
-    with pytest.raises(GainDesignError, match="cannot read"):
+    with pytest.raises(GainDesignError, match="no such file"):
         load_gains(tmp_path / "missing.json")
 
 

@@ -351,6 +351,28 @@ def _params_file(text: str, scenario_path: Path) -> str | None:
     return str(given if given.is_absolute() else Path(scenario_path).parent / given)
 
 
+# A random start must be one the boats can assemble from with no radio and no GPS:
+# every boat linked to the rest through boats within this distance of each other:
+# the sensor fidelity's range_max_m (hil_sim/sensing/relative_sensor.py), beyond
+# which the camera path never found a tag. A boat that starts out of sight of
+# every other one has nothing to go on.
+START_CONNECTED_WITHIN_M = 30.0
+
+
+def within_reach_of_each_other(positions: list[tuple[float, float]], link_m: float) -> bool:
+    """Whether the graph joining boats no farther than link_m apart is connected."""
+    if not positions:
+        return True
+    reached, frontier = {0}, [0]
+    while frontier:
+        here = positions[frontier.pop()]
+        for k, there in enumerate(positions):
+            if k not in reached and math.dist(here, there) <= link_m:
+                reached.add(k)
+                frontier.append(k)
+    return len(reached) == len(positions)
+
+
 def _fleet_boats(reader: "_Reader", shared_boat_config: dict[str, Any], seed: int,
                  obstacles: tuple[Obstacle, ...] = ()) -> tuple[Fleet, list[BoatSpec]]:
     """One boat per agent of the shape, at seeded random positions and headings
@@ -371,19 +393,28 @@ def _fleet_boats(reader: "_Reader", shared_boat_config: dict[str, Any], seed: in
     model = _boat_model(reader)
     gps = reader.flag("gps", True)
     compass = reader.text("compass_offsets", "none", choices=("none", "random"))
+    link_m = reader.number("start_connected_within_m", START_CONNECTED_WITHIN_M, positive=True)
     reader.finish()
     rng = random.Random(f"fleet-start-{seed}")   # str seeds are hashed deterministically
-    positions: list[tuple[float, float]] = []
-    for _ in range(shape.n):
-        for _attempt in range(10_000):
-            candidate = (rng.uniform(-box[0] / 2, box[0] / 2), rng.uniform(-box[1] / 2, box[1] / 2))
-            if (all(math.dist(candidate, other) >= separation for other in positions)
-                    and (not obstacles or nearest_obstacle_distance_m(obstacles, *candidate) >= separation)):
-                positions.append(candidate)
-                break
-        else:
-            raise reader.error("min_start_separation_m", f"cannot place {shape.n} boats {separation} m "
-                               f"apart in a {box[0]} x {box[1]} m box")
+    for _fleet_attempt in range(1_000):
+        positions: list[tuple[float, float]] = []
+        for _ in range(shape.n):
+            for _attempt in range(10_000):
+                candidate = (rng.uniform(-box[0] / 2, box[0] / 2), rng.uniform(-box[1] / 2, box[1] / 2))
+                if (all(math.dist(candidate, other) >= separation for other in positions)
+                        and (not obstacles or nearest_obstacle_distance_m(obstacles, *candidate) >= separation)):
+                    positions.append(candidate)
+                    break
+            else:
+                raise reader.error("min_start_separation_m", f"cannot place {shape.n} boats {separation} m "
+                                   f"apart in a {box[0]} x {box[1]} m box")
+        # a connected draw is kept as drawn: seeds whose first draw was connected
+        # place their boats as they did before this check
+        if within_reach_of_each_other(positions, link_m):
+            break
+    else:
+        raise reader.error("start_connected_within_m", f"no start found in a {box[0]} x {box[1]} m box where "
+                           f"every boat is within {link_m} m of the rest (a chain of boats that see each other)")
     boats = []
     for boat_id, (north, east) in zip(shape.ids, positions):
         heading = rng.uniform(-math.pi, math.pi)

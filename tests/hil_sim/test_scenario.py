@@ -1,5 +1,6 @@
 """Scenario loading: packaged scenarios load; bad files name the key."""
 import math
+from pathlib import Path
 
 import pytest
 
@@ -92,3 +93,29 @@ def test_a_boats_params_file_is_next_to_the_scenario_and_overrides_the_defaults(
         assert ap.params.get("FS_TIMEOUT") == 7.0
         assert ap.params.get("SIM_GPS_NOISE") == defaults.get("SIM_GPS_NOISE")
         assert ap.params.get("SYSID_MYGCS") == 1
+
+
+def test_a_random_start_is_one_the_boats_can_assemble_from():
+    """Every boat within sight (30 m) of the chain of the others: grid-3x3 seed 22's
+    first draw left one boat 34.5 m from its nearest, and it never saw anyone."""
+    import math
+
+    from hil_sim.scenario import START_CONNECTED_WITHIN_M, load_scenario, within_reach_of_each_other
+    assert within_reach_of_each_other([(0.0, 0.0), (20.0, 0.0), (40.0, 0.0)], 21.0)
+    assert not within_reach_of_each_other([(0.0, 0.0), (20.0, 0.0), (45.0, 0.0)], 21.0)
+    for seed in (12, 22):
+        starts = [(b.start.north_m, b.start.east_m) for b in load_scenario("grid-3x3", seed).boats]
+        assert within_reach_of_each_other(starts, START_CONNECTED_WITHIN_M)
+        assert min(math.dist(a, b) for a in starts for b in starts if a != b) >= 5.0
+
+
+def test_a_start_that_cannot_be_connected_is_refused_naming_the_key(tmp_path):
+    from hil_sim.scenario import ScenarioError, load_scenario
+    text = (Path(__file__).resolve().parents[1] / "data" / "formation-triangle.yaml").read_text()
+    path = tmp_path / "far.yaml"
+    path.write_text(text.replace("start_box_m: [16.0, 16.0]", "start_box_m: [400.0, 400.0]")
+                    .replace("min_start_separation_m: 5.0", "min_start_separation_m: 150.0\n  start_connected_within_m: 10.0")
+                    .replace("shape: tests/data/triangle.yaml",
+                             f"shape: {Path(__file__).resolve().parents[1] / 'data' / 'triangle.yaml'}"))
+    with pytest.raises(ScenarioError, match="start_connected_within_m"):
+        load_scenario(str(path))

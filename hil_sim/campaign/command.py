@@ -20,7 +20,7 @@ from typing import Any
 from hil_sim.campaign.results import append_row, read_rows, write_runs_csv
 from hil_sim.campaign.spec import CampaignSpec, CampaignSpecError, RunTask, load_campaign
 from hil_sim.campaign.summary import write_summary
-from hil_sim.progress import ProgressLine
+from onboard.progress import ProgressLine
 from onboard.cli import add_command
 
 SESSIONS = "sessions.jsonl"

@@ -36,6 +36,21 @@ def link_outage(text: str) -> tuple[int, float, float]:
     return parsed
 
 
+def fault_argument(text: str):
+    """`KIND:BOAT:START_S:END_S[:KEY=VALUE,...]` -> a Fault (hil_sim/faults.py)."""
+    from hil_sim.faults import FaultError, fault_from_text
+    try:
+        return fault_from_text(text)
+    except FaultError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+FAULT_HELP = ("inject a fault over a window of scenario time (repeatable): KIND:BOAT:START_S:END_S"
+              "[:KEY=VALUE,...] with KIND link_drop, gps_loss or thruster "
+              "(pod=N, mode=dead|stuck|weak, value=X); END_S empty or 'end' = until the run ends "
+              "(docs/faults.md)")
+
+
 def swarm_sizes(text: str) -> list[int]:
     """`1,6,9,25` -> [1, 6, 9, 25]."""
     try:
@@ -66,7 +81,9 @@ def add_sim_command(subparsers) -> None:
                      help="relative sensing: records from truth (sensor) or rendered frames (camera)")
     sim.add_argument("--link-outage", action="append", default=[], metavar="BOAT:START_S:END_S",
                      type=link_outage, help="drop all MAVLink traffic of a boat's autopilot over a "
-                     "window of scenario time (repeatable; for link-loss tests)")
+                     "window of scenario time (repeatable; the same as --fault link_drop:BOAT:START_S:END_S)")
+    sim.add_argument("--fault", action="append", default=[], metavar="KIND:BOAT:START_S:END_S[:K=V,...]",
+                     type=fault_argument, help=FAULT_HELP)
     sim.add_argument("--signing-key", default=None, metavar="FILE",
                      help="MAVLink 2 signing on in every emulated autopilot with this key (as after "
                      "SETUP_SIGNING): unsigned or wrongly signed commands are refused")
@@ -109,6 +126,8 @@ def add_swarm_command(subparsers) -> None:
     swarm.add_argument("--signing-key", default=None, metavar="FILE",
                        help="MAVLink 2 signing on the autopilot links: the emulated autopilots and "
                        "every boat (autopilot.signing_key) use this key")
+    swarm.add_argument("--fault", action="append", default=[], metavar="KIND:BOAT:START_S:END_S[:K=V,...]",
+                       type=fault_argument, help=FAULT_HELP + "; added to the scenario's own faults")
     swarm.add_argument("--rf", action="store_true",
                        help="the boats on the Zenoh bus (loopback only; needs the [rf] extra), so "
                        "`scarab monitor --rf-config DIR/shore-rf.yaml` can watch and command them")

@@ -146,6 +146,9 @@ def compute_metrics(scenario: Scenario, out_dir: Path, completed: bool = True) -
             "cross_track_max_m": max(max_values) if max_values else None,
             "per_boat": {str(k): v for k, v in per_boat.items()},
         })
+    if scenario.faults:
+        from hil_sim.metrics_faults import fault_figures
+        metrics.update(fault_figures(scenario, steps, out_dir))
     return metrics
 
 

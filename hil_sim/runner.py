@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from hil_sim.autopilot import AutopilotEmulator
+from hil_sim.faults import Fault, FaultSchedule, thruster_commands_with_faults
 from hil_sim.physics.environment import Environment, environment_config_from_mapping
 from hil_sim.physics.thrusters import pwm_to_command
 from hil_sim.physics.vessel import Vessel
@@ -62,6 +63,7 @@ class SimBoat:
     perception_queue: list[tuple[float, dict | bytes, bytes]] = field(default_factory=list)
     camera_rig: "CameraRig | None" = None
     telemetry_sent_wall: float | None = None   # wall time its latest telemetry left
+    faults_now: list = field(default_factory=list)   # its faults active at the latest substep
 
     @property
     def boat_id(self) -> int:
@@ -104,7 +106,8 @@ class SimRunner:
                  link_outages: dict[int, list[tuple[float, float]]] | None = None,
                  signing_key: bytes | None = None,
                  serial_dir: str | Path | None = None,
-                 serial_outages: dict[int, list[tuple[float, float]]] | None = None):
+                 serial_outages: dict[int, list[tuple[float, float]]] | None = None,
+                 faults: tuple[Fault, ...] = ()):
         self.scenario = scenario
         self.signing_key = signing_key      # every autopilot's MAVLink 2 key (None: no signing)
         self.speed_factor = speed_factor
@@ -115,7 +118,12 @@ class SimRunner:
                                    else self.CAMERA_LOCKSTEP_TIMEOUT_S if cameras else self.LOCKSTEP_TIMEOUT_S)
         self.wait_for_boats = wait_for_boats
         self.startup_timeout_s = startup_timeout_s
-        self.link_outages = link_outages or {}
+        # --link-outage windows are link_drop faults, with the scenario's and the command line's
+        outage_faults = tuple(Fault("link_drop", boat, start, end)
+                              for boat, windows in sorted((link_outages or {}).items())
+                              for start, end in windows)
+        self.faults = FaultSchedule(scenario.faults + tuple(faults) + outage_faults,
+                                    on_event=self._fault_event)
         # each boat's autopilot also on a pty at serial_dir/boat<id> (hil_sim/autopilot/pty_port.py)
         self.serial_dir = None if serial_dir is None else Path(serial_dir)
         self.serial_outages = serial_outages or {}
@@ -238,7 +246,7 @@ class SimRunner:
         function of time and place, so boats can be stepped in any order."""
         dt_s = self.scenario.physics_dt_s
         now_s = step * dt_s
-        self._apply_link_outage(boat, now_s)
+        faults = self._apply_faults(boat, now_s) if self.faults else ()
         if self.serial_outages:
             self._apply_serial_outage(boat, now_s)
         if read_link:
@@ -247,6 +255,10 @@ class SimRunner:
         boat.thruster_commands = [
             pwm_to_command(pwm_us[ch - 1], *rng) if pwm_us[ch - 1] > 0 else 0.0
             for ch, rng in zip(boat.servo_channels, boat.servo_ranges)]
+        if faults:
+            pods = [f for f in faults if f.kind == "thruster"]
+            if pods:
+                boat.thruster_commands = thruster_commands_with_faults(boat.thruster_commands, pods)
         boat.vessel.step(dt_s, boat.thruster_commands, self.environment, now_s)
         boat.truth = boat.vessel.truth((step + 1) * dt_s)
 
@@ -296,11 +308,30 @@ class SimRunner:
             _, header, payload = boat.perception_queue.pop(0)
             boat.perception.send(header, payload)
 
-    def _apply_link_outage(self, boat: SimBoat, now_s: float) -> None:
-        windows = self.link_outages.get(boat.boat_id)
-        if windows:
-            down = any(start <= now_s < end for start, end in windows)
-            boat.autopilot.set_link_down(down)
+    def _apply_faults(self, boat: SimBoat, now_s: float) -> list[Fault]:
+        """The boat's faults at now_s, applied to its link and its autopilot's GPS
+        (the thruster and camera faults act where their commands and frames pass)."""
+        faults = self.faults.active(boat.boat_id, now_s)
+        kinds = {f.kind for f in faults}
+        if self.faults.boat_has(boat.boat_id, "link_drop"):
+            if self._link_dropped(boat) and "link_drop" not in kinds and not boat.attached:
+                # the link is back and its process is alive: wait for it again, so
+                # the steps after the drop do not depend on how fast it reconnects
+                boat.attached, boat.missed_steps = True, 0
+                if self.log:
+                    self.log.event("boat_attached", now_s, boat=boat.boat_id, reason="its link is back")
+            boat.autopilot.set_link_down("link_drop" in kinds)
+        if self.faults.boat_has(boat.boat_id, "gps_loss"):
+            boat.autopilot.set_gps_lost("gps_loss" in kinds)
+        boat.faults_now = faults
+        return faults
+
+    def _fault_event(self, name: str, now_s: float, **fields) -> None:
+        if self.log:
+            self.log.event(name, now_s, **fields)
+
+    def _link_dropped(self, boat: SimBoat) -> bool:
+        return any(f.kind == "link_drop" for f in boat.faults_now)
 
     def _apply_serial_outage(self, boat: SimBoat, now_s: float) -> None:
         windows = self.serial_outages.get(boat.boat_id)
@@ -354,6 +385,9 @@ class SimRunner:
         now_s = self.sim_time_s
         waiting: list[SimBoat] = []
         for boat in self.boats:
+            if boat.attached and boat.faults_now and self._link_dropped(boat):
+                # its answers cannot reach the autopilot: waiting would only time out
+                self._detach(boat, "its link is dropped (fault)")
             if self._take_answer(boat) or not boat.attached:
                 if apart:
                     self._advance_boat_through_step(boat, first_step, substeps, read_link=True)

@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from hil_sim.faults import Fault, FaultError, faults_from_list
 from hil_sim.physics.environment import EnvironmentConfigError, environment_config_from_mapping
 from hil_sim.sensing.relative_sensor import SensingConfigError, relative_sensor_config_from_mapping
 
@@ -86,6 +87,8 @@ class Scenario:
     fleet: Fleet | None = None
     # the docking cube's pose (`north_m`, `east_m`, `heading_deg`, `height_m`); {} = none
     cube: dict[str, Any] = field(default_factory=dict)
+    # what breaks, when (hil_sim/faults.py)
+    faults: tuple[Fault, ...] = ()
 
     @property
     def physics_dt_s(self) -> float:
@@ -252,6 +255,10 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
     ids = [b.boat_id for b in boats]
     if len(set(ids)) != len(ids):
         raise top.error("boats", f"boat ids must be unique, got {ids}")
+    try:
+        faults = faults_from_list(top._get("faults", None, False), ids)
+    except FaultError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
     top.finish()
     return Scenario(
         name=name, description=description, source_path=str(path),
@@ -259,7 +266,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
         physics_rate_hz=physics_rate_hz, control_period_s=control_period_s,
         home_lat_deg=home_lat, home_lon_deg=home_lon, home_alt_m=home_alt,
         environment=environment, boats=tuple(boats), end=end_condition, metrics=metrics,
-        sensing=sensing, fleet=fleet, cube=cube)
+        sensing=sensing, fleet=fleet, cube=cube, faults=faults)
 
 
 def _listed_boats(top: "_Reader", path: Path, shared_boat_config: dict[str, Any]) -> list[BoatSpec]:

@@ -29,6 +29,13 @@ def sim_command(args: argparse.Namespace) -> int:
         print(f"scarab sim: {exc}", file=sys.stderr)
         return 2
     outages = _windows(getattr(args, "link_outage", None))
+    faults = tuple(getattr(args, "fault", None) or ())
+    try:
+        from hil_sim.faults import FaultError, check_boats
+        check_boats(faults, [b.boat_id for b in scenario.boats], "--fault")
+    except FaultError as exc:
+        print(f"scarab sim: {exc}", file=sys.stderr)
+        return 2
     serial_outages = _windows(getattr(args, "serial_outage", None))
     serial_dir = getattr(args, "serial", None)
     if serial_outages and serial_dir is None:
@@ -54,7 +61,8 @@ def sim_command(args: argparse.Namespace) -> int:
     try:
         runner = SimRunner(scenario, speed_factor=args.speed, port_base=args.port_base, log=log,
                            wait_for_boats=args.wait_for_boats, link_outages=outages,
-                           serial_dir=serial_dir, serial_outages=serial_outages, signing_key=signing_key)
+                           serial_dir=serial_dir, serial_outages=serial_outages, signing_key=signing_key,
+                           faults=faults)
     except OSError as exc:
         print(f"scarab sim: cannot open the autopilot ports ({exc}); is another simulator "
               f"running? try --port-base", file=sys.stderr)
@@ -82,7 +90,9 @@ def sim_command(args: argparse.Namespace) -> int:
                   seed=scenario.seed, speed=args.speed, control_period_s=scenario.control_period_s,
                   physics_rate_hz=scenario.physics_rate_hz,
                   boats=[{"id": b.boat_id, "model": b.model, "gps": b.gps_enabled} for b in scenario.boats],
-                  environment=scenario.environment, **({"signing": True} if signing_key else {}))
+                  environment=scenario.environment,
+                  **({"faults": [f.describe() for f in runner.faults.faults]} if runner.faults else {}),
+                  **({"signing": True} if signing_key else {}))
 
     duration_s = args.duration if args.duration else scenario.duration_s
 

@@ -27,8 +27,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from dataclasses import replace
+
 import yaml
 
+from hil_sim.faults import FaultError, check_boats, fault_text
 from hil_sim.scenario import (Scenario, ScenarioError, autopilot_port, deep_merge, load_scenario,
                               with_fidelity)
 from onboard.cli import require_extra
@@ -97,6 +100,15 @@ def design_fleet_gains(scenario: Scenario, out_dir: Path) -> Path:
     from onboard.formation.shapes import load_shape
 
     return save_gains(out_dir / GAINS_FILE, design_gains(load_shape(scenario.fleet.shape)))
+
+
+def with_faults(scenario: Scenario, faults) -> Scenario:
+    """The scenario with the command line's faults added to its own: the metrics
+    then score the faults the run had."""
+    if not faults:
+        return scenario
+    check_boats(faults, [b.boat_id for b in scenario.boats], "--fault")
+    return replace(scenario, faults=scenario.faults + tuple(faults))
 
 
 def _python_command(*args: str) -> list[str]:
@@ -174,7 +186,8 @@ def swarm_command(args: argparse.Namespace) -> int:
         require_extra("sim")      # the plots: find it missing before the run, not after
     try:
         scenario = with_fidelity(load_scenario(args.scenario, seed=args.seed), args.fidelity)
-    except ScenarioError as exc:
+        scenario = with_faults(scenario, getattr(args, "fault", None) or ())
+    except (ScenarioError, FaultError) as exc:
         print(f"scarab swarm: {exc}", file=sys.stderr)
         return 2
     out_dir = Path(args.out)
@@ -226,6 +239,8 @@ def swarm_command(args: argparse.Namespace) -> int:
         sim_args += ["--fidelity", args.fidelity]
     if getattr(args, "signing_key", None):
         sim_args += ["--signing-key", args.signing_key]
+    for fault in getattr(args, "fault", None) or []:
+        sim_args += ["--fault", fault_text(fault)]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     print(f"scarab swarm: {scenario.name} with {len(scenario.boats)} boat(s), seed {scenario.seed}, "
           f"speed {speed}; output in {out_dir}", flush=True)

@@ -55,6 +55,7 @@ class AutopilotEmulator:
         if "SYSID_MYGCS" not in self.params.names_from_files:
             self.params.set("SYSID_MYGCS", boat_id)
         self.params.set("SIM_GPS_DISABLE", 0 if gps_enabled else 1)
+        self._gps_fitted = gps_enabled
         self.core = AutopilotCore(self.params, home_lat_deg, home_lon_deg, home_alt_m, seed=seed)
         self._mav = mav.MAVLink(None, srcSystem=boat_id, srcComponent=1)
         self._mav.robust_parsing = True
@@ -182,6 +183,13 @@ class AutopilotEmulator:
 
     def set_link_down(self, down: bool) -> None:
         self._link_down = bool(down)
+
+    def set_gps_lost(self, lost: bool) -> None:
+        """Lose or regain the GPS fix, as SITL does when SIM_GPS_DISABLE is set (a boat
+        with no GPS fitted has none to regain)."""
+        disable = 1 if lost or not self._gps_fitted else 0
+        if self.params.get_int("SIM_GPS_DISABLE") != disable:
+            self.params.set("SIM_GPS_DISABLE", disable)
 
     @property
     def link_down(self) -> bool:

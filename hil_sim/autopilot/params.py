@@ -139,6 +139,7 @@ def _specs() -> list[ParamSpec]:
         ("SR0_ADSB", I16, 0),
         # --- SITL sensor simulation (libraries/SITL/SITL.cpp names)
         ("SIM_GPS_DISABLE", I8, 0),
+        ("SIM_RC_FAIL", I8, 0),          # 0 receiver fine, 1 no pulses, 2 every channel 1500
         ("SIM_GPS_HZ", I8, 5),
         ("SIM_GPS_NUMSATS", I8, 10),
         ("SIM_GPS_NOISE", F, 0.0),       # m, white position noise per fix

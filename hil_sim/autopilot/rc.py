@@ -1,5 +1,13 @@
-"""RC input as ArduPilot's RC_Channels library sees it, for an autopilot with no RC
-receiver connected: the only input is MAVLink overrides.
+"""RC input as ArduPilot's RC_Channels library sees it: MAVLink overrides over the
+receiver of ArduPilot SITL's simulated transmitter.
+
+SITL always has an RC receiver: its sticks rest where AP_RCProtocol_UDP's
+set_default_pwm_input_values puts them for Rover (channels 1-4 at 1500, i.e.
+steering and throttle neutral; 5 and 8 at 1800; 6 and 7 at 1000), and a new frame
+arrives at every loop. SIM_RC_FAIL fails it as SITL does: 1 no pulses (the
+receiver is silent), 2 every channel at 1500. The field bay has a receiver too
+(the safety pilot's), so the simulated bay falls back the way the real one does
+when the companion's overrides stop.
 
 ArduPilot behaviour reproduced (libraries/RC_Channel/RC_Channel.cpp, RC_Channels.cpp,
 libraries/GCS_MAVLink/GCS_Common.cpp):
@@ -8,9 +16,10 @@ libraries/GCS_MAVLink/GCS_Common.cpp):
 - An override is honoured for RC_OVERRIDE_TIME s after it was set (0 disables
   overrides, negative = never time out).
 - read_input() only runs the channel update when there is new receiver input or a
-  new override; a channel whose override has expired and which has no receiver to
-  fall back to is NOT updated (RC_Channel::update() returns false), so it keeps its
-  last value. Rover's radio failsafe (FS_THR_ENABLE) is what reacts to the loss.
+  new override; a channel whose override has expired takes the receiver's value,
+  and with no receiver to fall back to it is NOT updated (RC_Channel::update()
+  returns false), so it keeps its last value. Rover's radio failsafe
+  (FS_THR_ENABLE) is what reacts to a silent receiver.
 - pwm -> control value by RC_Channel::pwm_to_angle_dz_trim with RCn_MIN/TRIM/MAX/DZ/REVERSED.
 """
 from __future__ import annotations
@@ -19,6 +28,18 @@ from .params import ParamTable
 
 NUM_RC_CHANNELS = 16
 UINT16_MAX = 65535
+
+# AP_RCProtocol_UDP's resting sticks for Rover, channels 1-8 (SITL sends eight)
+SITL_RECEIVER_PWM = (1500, 1500, 1500, 1500, 1800, 1000, 1000, 1800)
+SITL_NEUTRAL_PWM = (1500,) * 8
+RC_FAIL_NONE, RC_FAIL_NO_PULSES, RC_FAIL_NEUTRAL = 0, 1, 2
+
+
+def sitl_receiver_frame(rc_fail: int) -> tuple[int, ...] | None:
+    """The frame SITL's receiver delivers under SIM_RC_FAIL (None: no pulses)."""
+    if rc_fail == RC_FAIL_NO_PULSES:
+        return None
+    return SITL_NEUTRAL_PWM if rc_fail == RC_FAIL_NEUTRAL else SITL_RECEIVER_PWM
 
 
 class RcInput:
@@ -29,7 +50,8 @@ class RcInput:
         # control_in stays 0 until RC_Channel::update() has run once for the channel
         self.ever_updated = [False] * NUM_RC_CHANNELS
         self.has_new_overrides = False
-        self.has_had_rc_receiver = False   # no receiver in this emulator
+        self.has_had_rc_receiver = False
+        self.receiver_pwm: tuple[int, ...] = ()
         # (min, max, trim, dead zone, sign) per channel, read again only when a
         # parameter changed: the pilot input is read at every loop of every boat
         self._calibration: list[tuple[int, int, int, int, float]] = []
@@ -69,17 +91,25 @@ class RcInput:
         return (now_s - self.override_time_s[ch_index]) < timeout_s
 
     def read_input(self, now_s: float, params: ParamTable) -> bool:
-        """RC_Channels::read_input(): True when at least one channel was updated."""
-        if not self.has_new_overrides:
+        """RC_Channels::read_input(): True when at least one channel was updated.
+        The receiver's frame of this loop comes from SIM_RC_FAIL."""
+        frame = sitl_receiver_frame(params.get_int("SIM_RC_FAIL"))
+        if frame is not None:
+            self.has_had_rc_receiver = True
+            self.receiver_pwm = frame
+        elif not self.has_new_overrides:
             return False
         self.has_new_overrides = False
         success = False
         for i in range(NUM_RC_CHANNELS):
             if self.has_override(i, now_s, params):
                 self.radio_in[i] = self.override_value[i]
-                self.ever_updated[i] = True
-                success = True
-            # no receiver: the channel is not updated and keeps its last value
+            elif self.has_had_rc_receiver and frame is not None and i < len(frame):
+                self.radio_in[i] = frame[i]
+            else:
+                continue   # nothing to fall back to: the channel keeps its last value
+            self.ever_updated[i] = True
+            success = True
         return success
 
     def control_in_angle(self, ch_index: int, high: float, params: ParamTable) -> float:

@@ -14,7 +14,9 @@ Two clocks, each for its own job (DESIGN.md "Time"):
 
 Control policy. The boat process claims the autopilot (wanted mode, armed) at
 start, after the link comes back, and after any silence of more than
-`_HICCUP_S` (a failsafe may have changed the mode meanwhile). If the mode
+`_HICCUP_S` (a failsafe may have changed the mode meanwhile), in wall time or
+in the autopilot's own time stamps (under the simulator's lockstep a dropped
+link can last seconds of autopilot time and a fraction of a wall second). If the mode
 changes or the boat is disarmed while the link is healthy, that was a person
 (RC mode switch, ground station) or a failsafe the operator must see: the
 process logs it, hands the RC channels back and does not fight for control
@@ -75,7 +77,7 @@ COMMAND_NAMES = {
 }
 
 UINT16_IGNORE = 65535
-_HICCUP_S = 1.0              # a silence this long (wall) re-enables claiming on its own
+_HICCUP_S = 1.0              # a silence this long (wall or autopilot time) re-enables claiming on its own
 _STREAM_CHECK_S = 3.0        # wall seconds to wait for telemetry after asking for it
 _WAITING_REPEAT_S = 5.0      # repeat "no heartbeat yet" this often
 _LOST_REPEAT_S = 10.0        # repeat "still lost" this often
@@ -156,6 +158,9 @@ class AutopilotClient:
         self.seen_types: set[str] = set()
 
         self.last_tick_wall: float | None = None
+        # a silence longer than _HICCUP_S since the last heartbeat, for the next one
+        self._unheard_since_heartbeat = False
+        self._last_boot_ms: int | None = None
         self._last_heartbeat_boat_s: float | None = None
         self._last_heartbeat_sent_wall = float("-inf")
         self._statustexts: deque[tuple[float, int, str]] = deque(maxlen=20)
@@ -190,10 +195,18 @@ class AutopilotClient:
         now = self.wall()
         silence = self.silence_s(now)
         self.last_message_wall = now
+        if silence is not None and silence > _HICCUP_S:
+            self._unheard_since_heartbeat = True
+        boot_ms = getattr(msg, "time_boot_ms", None)
+        if isinstance(boot_ms, int):
+            if self._last_boot_ms is not None and boot_ms - self._last_boot_ms > _HICCUP_S * 1000:
+                self._unheard_since_heartbeat = True
+            self._last_boot_ms = boot_ms
         kind = msg.get_type()
         self.seen_types.add(kind)
         if kind == "HEARTBEAT":
-            self._on_heartbeat(msg, now, hiccup=silence is not None and silence > _HICCUP_S)
+            hiccup, self._unheard_since_heartbeat = self._unheard_since_heartbeat, False
+            self._on_heartbeat(msg, now, hiccup=hiccup)
         elif kind == "COMMAND_ACK":
             self._on_ack(msg)
         elif kind == "STATUSTEXT":

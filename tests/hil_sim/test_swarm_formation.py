@@ -2,32 +2,11 @@
 body-frame positions (sensor fidelity) form the paper's shapes in wind and
 current, over real UDP/TCP, with no GPS use, no common heading and no messages
 between boats."""
-import json
-import subprocess
-import sys
-
 import pytest
 import yaml
+from swarm_runs import assert_converged, run_swarm
 
 from hil_sim.scenario import resolve_scenario_path
-
-
-def run_swarm(scenario, out, port_base, *extra):
-    result = subprocess.run(
-        [sys.executable, "-m", "onboard.cli", "swarm", str(scenario), "--out", str(out), "--speed", "max",
-         "--port-base", str(port_base), *extra],
-        capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    assert "Traceback" not in result.stderr
-    return json.loads((out / "metrics.json").read_text())
-
-
-def assert_converged(metrics):
-    assert metrics["converged"] is True, metrics
-    assert metrics["e_f_final_m"] < 0.1
-    assert metrics["e_t_s"] is not None and metrics["e_t_s"] > 0
-    assert metrics["collisions"] == 0
-    assert metrics["min_separation_m"] > 0
 
 
 @pytest.mark.parametrize("shape,port_base", [("raft-2x3", 19550), ("x-5", 19650)])

@@ -40,7 +40,7 @@ def test_diff_lists_exactly_the_differences_push_applies_them(emulator, tmp_path
     table = emulator_table()
     expected = [line.name for line in read_parm_file(field)
                 if stored_value(table.type_of(line.name), line.value) != table.get(line.name)]
-    assert "FS_THR_ENABLE" in expected and "GPS_TYPE" in expected and "CRUISE_SPEED" not in expected
+    assert "GPS_TYPE" in expected and "COMPASS_USE" not in expected and "CRUISE_SPEED" not in expected
     url = f"udpout:127.0.0.1:{emulator.port}"
 
     before = scarab_params("diff", str(field), "--connect", url, "--save", str(tmp_path / "before.parm"))
@@ -50,12 +50,12 @@ def test_diff_lists_exactly_the_differences_push_applies_them(emulator, tmp_path
     assert lines[-1] == f"{len(expected)} differences"
     assert "reading parameters" in before.stderr
     saved = {p.name: p.value for p in read_parm_file(tmp_path / "before.parm")}
-    assert len(saved) == len(table) and saved["FS_THR_ENABLE"] == 0
+    assert len(saved) == len(table) and saved["GPS_TYPE"] == 1
 
     push = scarab_params("push", str(field), "--connect", url)
     assert push.returncode == 0, push.stdout + push.stderr
     assert f"{len(expected)} set and read back, 0 not applied" in push.stdout
-    assert "FS_THR_ENABLE: 0 -> 1" in push.stdout
+    assert "GPS_TYPE: 1 -> 0" in push.stdout
 
     after = scarab_params("diff", str(field), "--connect", url)
     assert (after.returncode, after.stdout) == (0, "no differences\n")

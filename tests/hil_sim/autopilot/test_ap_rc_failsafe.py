@@ -69,7 +69,8 @@ def test_rc_override_time_zero_disables_overrides():
 
 
 def test_rc_override_expires_per_channel_and_radio_failsafe_stops():
-    r = manual_armed(FS_THR_ENABLE=1, RC_OVERRIDE_TIME=1.0)
+    # SIM_RC_FAIL 1: the receiver gives no pulses, the overrides are the only input
+    r = manual_armed(FS_THR_ENABLE=1, RC_OVERRIDE_TIME=1.0, SIM_RC_FAIL=1)
     rc = r.core.vehicle.rc
     r.send(rc_override(ch1=1600, ch3=1700))
     r.run(0.5)
@@ -93,16 +94,43 @@ def test_rc_override_expires_per_channel_and_radio_failsafe_stops():
     assert "Radio Failsafe" in r.texts()
 
 
+def test_an_expired_override_gives_way_to_the_receivers_resting_sticks():
+    """SITL's receiver (sticks at rest) is there: RC_OVERRIDE_TIME after the last
+    override the pods stop, with no failsafe (the radio is fine)."""
+    r = manual_armed(RC_OVERRIDE_TIME=1.0)
+    rc = r.core.vehicle.rc
+    r.send(rc_override(ch1=1600, ch3=1800))
+    sent_at = r.t
+    r.run(0.9)
+    assert r.pwm[0] > 1500 and r.pwm[2] > 1500
+    r.run(1.0 - (r.t - sent_at) + 0.04)
+    assert (rc.radio_in[0], rc.radio_in[2]) == (1500, 1500)
+    assert (r.pwm[0], r.pwm[2]) == (1500, 1500)
+    assert r.core.vehicle.failsafe.bits == 0 and r.core.vehicle.mode == ModeNumber.MANUAL
+    assert rc.radio_in[7] == 1800 and rc.radio_in[6] == 1000   # SITL's ch8 and ch7 at rest
+
+
 def test_no_rc_and_fs_thr_enable_triggers_at_boot():
-    # an autopilot without receiver and with FS_THR_ENABLE=1 is in radio failsafe from boot
-    r = Runner(make_core(FS_THR_ENABLE=1))
+    # a receiver that gives no pulses with FS_THR_ENABLE=1 is a radio failsafe from boot
+    r = Runner(make_core(FS_THR_ENABLE=1, SIM_RC_FAIL=1))
     r.run(2.0)
     assert r.core.vehicle.mode == ModeNumber.HOLD
     assert r.core._heartbeat().system_status == mav.MAV_STATE_CRITICAL
 
 
+def test_a_receiver_at_rest_keeps_guided_out_of_the_radio_failsafe():
+    r = Runner(make_core(FS_THR_ENABLE=1))
+    r.run(0.2)
+    r.set_mode(15)
+    r.arm()
+    r.run(3.0)
+    assert r.core.vehicle.mode == ModeNumber.GUIDED and r.core.vehicle.failsafe.bits == 0
+
+
 def test_gcs_failsafe_after_fs_gcs_timeout_plus_fs_timeout():
-    r = Runner(make_core(FS_GCS_ENABLE=1, FS_GCS_TIMEOUT=5.0, FS_TIMEOUT=1.5))
+    # the radio check off: with it on, the action is announced by whichever check
+    # runs first in the loop ("Radio Failsafe"), as Rover's failsafe_trigger does
+    r = Runner(make_core(FS_GCS_ENABLE=1, FS_GCS_TIMEOUT=5.0, FS_TIMEOUT=1.5, FS_THR_ENABLE=0))
     r.run(0.2)
     r.set_mode(15)
     r.arm()
@@ -177,3 +205,20 @@ def test_gps_loss_in_guided_triggers_ekf_failsafe_hold():
     r.run(1.0)
     assert r.core.vehicle.mode == ModeNumber.HOLD
     assert "EKF failsafe!" in r.texts()
+
+
+def test_the_simulated_bay_runs_the_field_files_failsafe_values():
+    from pathlib import Path
+
+    from hil_sim.autopilot.params import default_params_path
+    from onboard.field.parm_file import read_parm_file
+    template = Path(__file__).resolve().parents[3] / "firmware_params" / "bay-field.template.parm"
+    field = {}
+    for line in template.read_text().splitlines():
+        words = line.split("#")[0].split()
+        if len(words) == 2 and (words[0].startswith("FS_") or words[0] == "RC_OVERRIDE_TIME"):
+            field[words[0]] = float(words[1])
+    assert {"FS_ACTION", "FS_TIMEOUT", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_THR_ENABLE",
+            "RC_OVERRIDE_TIME"} <= set(field)
+    sitl = {p.name: p.value for p in read_parm_file(default_params_path())}
+    assert {name: sitl.get(name) for name in field} == field

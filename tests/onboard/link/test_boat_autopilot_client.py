@@ -125,6 +125,34 @@ def test_short_silence_also_reclaims():
     assert client.claiming and "control_taken_over" not in names(events)
 
 
+def attitude(time_boot_ms):
+    return _from_autopilot(mavlink2.MAVLink_attitude_message(time_boot_ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+
+
+def test_a_silence_in_autopilot_time_reclaims_though_the_wall_barely_moved():
+    """Under the simulator's lockstep an 8 s link drop can pass in a fraction of a wall
+    second, and the first message back need not be a heartbeat: the gap in the
+    autopilot's own time stamps says the link was not healthy."""
+    client, conn, wall, events = make()
+    client.handle_message(heartbeat(MANUAL, True))
+    client.handle_message(attitude(20_000))
+    wall.t += 0.2
+    client.handle_message(attitude(28_000))
+    wall.t += 0.05
+    client.handle_message(heartbeat(HOLD, True))
+    assert client.claiming and "control_taken_over" not in names(events)
+
+
+def test_a_mode_change_with_steady_time_stamps_is_still_an_operator_takeover():
+    client, conn, wall, events = make()
+    client.handle_message(heartbeat(MANUAL, True))
+    for step in range(10):
+        wall.t += 0.1
+        client.handle_message(attitude(20_000 + 100 * step))
+    client.handle_message(heartbeat(HOLD, True))
+    assert "control_taken_over" in names(events) and not client.claiming
+
+
 def test_refusal_quotes_the_autopilot_statustext():
     client, conn, wall, events = make()
     client.handle_message(heartbeat(MANUAL, False))

@@ -1,0 +1,101 @@
+"""The fault scenarios' figures in metrics.json, from the simulator's log (truth:
+thruster commands, autopilot mode, whether the companion answers) and the boats'
+own logs (when each boat noticed and got over what happened). docs/faults.md
+says what each figure means."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from hil_sim.faults import Fault
+from hil_sim.scenario import BoatSpec, Scenario
+
+# what the autopilot is in while the boat process drives it, per output mode
+CONTROL_MODES = {"steer_throttle": "MANUAL", "guided": "GUIDED"}
+
+
+def _boat_params(spec: BoatSpec):
+    from hil_sim.autopilot.params import ParamTable, default_params_path
+    params = ParamTable()
+    params.load_file(default_params_path())
+    if spec.params_file:
+        params.load_file(spec.params_file)
+    return params
+
+
+def _output_mode(spec: BoatSpec, out_dir: Path) -> str:
+    path = out_dir / f"boat-{spec.boat_id}.yaml"
+    config = yaml.safe_load(path.read_text()) if path.exists() else spec.boat_config
+    return str((config or {}).get("output_mode", "steer_throttle"))
+
+
+def failsafe_times_s(spec: BoatSpec, output_mode: str) -> tuple[float, float]:
+    """(thrust stops, HOLD) after the companion falls silent, from the bay's
+    parameters: an RC override lasts RC_OVERRIDE_TIME before the receiver's resting
+    sticks take over; a GUIDED target 3 s (Rover's constant); the GCS failsafe
+    takes FS_ACTION after FS_GCS_TIMEOUT + FS_TIMEOUT."""
+    from hil_sim.autopilot.vehicle import GUIDED_TARGET_TIMEOUT_S
+    params = _boat_params(spec)
+    stop_s = (params.get("RC_OVERRIDE_TIME") if output_mode == "steer_throttle"
+              else GUIDED_TARGET_TIMEOUT_S)
+    return float(stop_s), float(params.get("FS_GCS_TIMEOUT") + params.get("FS_TIMEOUT"))
+
+
+def _first_time(samples: list[dict[str, Any]], after_s: float, test) -> float | None:
+    for record in samples:
+        if record["t"] >= after_s - 1e-9 and test(record):
+            return record["t"]
+    return None
+
+
+def link_drop_figures(fault: Fault, samples: list[dict[str, Any]], spec: BoatSpec, output_mode: str,
+                      control_period_s: float) -> dict[str, Any]:
+    stop_s, hold_s = failsafe_times_s(spec, output_mode)
+    zero_at = _first_time(samples, fault.start_s, lambda r: all(c == 0.0 for c in r["thrusters"]))
+    hold_at = _first_time(samples, fault.start_s, lambda r: r["mode"] == "HOLD")
+    wanted = CONTROL_MODES.get(output_mode, "MANUAL")
+    back_at = (None if math.isinf(fault.end_s) else
+               _first_time(samples, fault.end_s, lambda r: r["attached"] and r["armed"] and r["mode"] == wanted))
+    zero_after = None if zero_at is None else round(zero_at - fault.start_s, 3)
+    return {
+        **fault.describe(),
+        "failsafe_time_s": stop_s,
+        "failsafe_hold_time_s": hold_s,
+        "thrust_zero_after_loss_s": zero_after,
+        # the last command can have left one control period before the drop, and
+        # the log samples once per control period
+        "thrust_stopped_in_time": zero_after is not None and zero_after <= stop_s + control_period_s + 1e-9,
+        "hold_after_loss_s": None if hold_at is None or hold_at >= fault.end_s else round(hold_at - fault.start_s, 3),
+        "resumed": back_at is not None,
+        "resumed_after_s": None if back_at is None else round(back_at - fault.end_s, 3),
+    }
+
+
+def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path) -> dict[str, Any]:
+    """Per fault, and the scenario's headline figures over all its faults (the
+    worst of each)."""
+    by_boat: dict[int, list[dict[str, Any]]] = {}
+    for record in steps:
+        by_boat.setdefault(record["boat"], []).append(record)
+    specs = {spec.boat_id: spec for spec in scenario.boats}
+    figures: list[dict[str, Any]] = []
+    for fault in scenario.faults:
+        spec = specs[fault.boat]
+        samples = by_boat.get(fault.boat, [])
+        if fault.kind == "link_drop":
+            figures.append(link_drop_figures(fault, samples, spec, _output_mode(spec, out_dir),
+                                             scenario.control_period_s))
+        else:
+            figures.append(fault.describe())
+    out: dict[str, Any] = {"faults": figures}
+    links = [f for f in figures if f["kind"] == "link_drop"]
+    if links:
+        zeros = [f["thrust_zero_after_loss_s"] for f in links]
+        out["thrust_zero_after_loss_s"] = None if None in zeros else max(zeros)
+        out["thrust_stopped_in_time"] = all(f["thrust_stopped_in_time"] for f in links)
+        out["failsafe_time_s"] = max(f["failsafe_time_s"] for f in links)
+        out["resumed"] = all(f["resumed"] for f in links)
+    return out

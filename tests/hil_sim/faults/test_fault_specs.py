@@ -1,0 +1,78 @@
+"""Faults as the scenario file and the command line give them, and what a faulty
+thruster does with its command."""
+import math
+
+import pytest
+import yaml
+
+from hil_sim.faults import (Fault, FaultError, FaultSchedule, fault_from_mapping, fault_from_text,
+                            fault_text, faults_from_list, thruster_commands_with_faults)
+from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path
+
+
+@pytest.mark.parametrize("text", ["link_drop:3:20:28", "gps_loss:1:10:end", "gps_loss:2:5:",
+                                  "thruster:2:30::pod=2,mode=stuck,value=0.4",
+                                  "thruster:1:0:60:mode=weak,value=0.25"])
+def test_the_command_line_form_reads_back_to_the_same_fault(text):
+    fault = fault_from_text(text)
+    assert fault_from_text(fault_text(fault)) == fault
+
+
+def test_a_fault_without_an_end_lasts_the_run():
+    fault = fault_from_text("gps_loss:1:10:")
+    assert math.isinf(fault.end_s) and fault.active(1e6) and not fault.active(9.99)
+    assert fault.describe()["end_s"] is None
+
+
+@pytest.mark.parametrize("text,names", [
+    ("link_drop:3:20:10", "end_s: must be after start_s"),
+    ("thruster:2:30::pod=0", "pod: expected a thruster number >= 1"),
+    ("thruster:2:30::mode=stuck,value=3", "value: expected a number in [-1, 1]"),
+    ("thruster:2:30::mode=weak,value=-0.5", "value: expected a number in [0, 1]"),
+    ("bogus:1:2:3", "kind: expected one of link_drop"),
+    ("thruster:1:0::colour=red", "colour: unknown key for a thruster fault"),
+    ("gps_loss:x:1:2", "boat: expected a boat id"),
+    ("gps_loss:1:-1:2", "start_s: expected a time >= 0"),
+    ("gps_loss:1:2", "expected KIND:BOAT:START_S:END_S"),
+])
+def test_a_bad_fault_is_refused_with_the_key_named(text, names):
+    with pytest.raises(FaultError) as error:
+        fault_from_text(text)
+    assert names in str(error.value) and "\n" not in str(error.value)
+
+
+def test_the_scenario_list_names_the_entry_and_checks_the_boat():
+    with pytest.raises(FaultError, match=r"faults\[1\]\.start_s: missing"):
+        faults_from_list([{"kind": "gps_loss", "boat": 1, "start_s": 0}, {"kind": "gps_loss", "boat": 1}], [1])
+    with pytest.raises(FaultError, match="boat 9 is not in the scenario"):
+        faults_from_list([{"kind": "gps_loss", "boat": 9, "start_s": 1}], [1, 2])
+
+
+def test_a_scenario_with_a_bad_fault_is_refused_before_anything_starts(tmp_path):
+    data = yaml.safe_load(resolve_scenario_path("link-loss").read_text())
+    data["faults"] = [{"kind": "link_drop", "boat": 7, "start_s": 1}]
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError, match="bad.yaml: faults: boat 7 is not in the scenario"):
+        load_scenario(str(path))
+    assert load_scenario("link-loss").faults == (Fault("link_drop", 3, 20.0, 28.0),)
+
+
+def test_a_dead_stuck_or_weak_pod_changes_only_its_own_command():
+    commands = [0.8, -0.6]
+    assert thruster_commands_with_faults(commands, [Fault("thruster", 1, 0, pod=1, mode="dead")]) == [0.0, -0.6]
+    assert thruster_commands_with_faults(commands, [Fault("thruster", 1, 0, pod=2, mode="stuck", value=0.3)]) \
+        == [0.8, 0.3]
+    assert thruster_commands_with_faults(commands, [Fault("thruster", 1, 0, pod=1, mode="weak", value=0.5)]) \
+        == [0.4, -0.6]
+    assert thruster_commands_with_faults(commands, [Fault("thruster", 1, 0, pod=5)]) == commands
+
+
+def test_the_schedule_reports_each_start_and_end_once():
+    events = []
+    schedule = FaultSchedule([Fault("gps_loss", 2, 1.0, 2.0), Fault("link_drop", 1, 0.5, 0.7)],
+                             on_event=lambda name, t, **fields: events.append((name, t, fields["kind"])))
+    seen = [len(schedule.active(2, t / 10)) for t in range(30)]
+    assert seen == [0] * 10 + [1] * 10 + [0] * 10
+    assert events == [("fault_start", 1.0, "gps_loss"), ("fault_end", 2.0, "gps_loss")]
+    assert schedule.boat_has(1, "link_drop") and not schedule.boat_has(2, "link_drop")

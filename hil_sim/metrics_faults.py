@@ -4,6 +4,7 @@ own logs (when each boat noticed and got over what happened). docs/faults.md
 says what each figure means."""
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -74,6 +75,47 @@ def link_drop_figures(fault: Fault, samples: list[dict[str, Any]], spec: BoatSpe
     }
 
 
+# the boat-log events that are a boat's reaction to a fault, and its recovery
+REACTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "thruster": (("thruster_weak", "thruster_dead"), ("thruster_compensated",)),
+}
+
+
+def boat_events(out_dir: Path, boat_id: int) -> list[dict[str, Any]]:
+    """The events of a boat's own log (a torn last line is skipped)."""
+    path = out_dir / f"boat-{boat_id}.jsonl"
+    events = []
+    if not path.exists():
+        return events
+    with path.open(encoding="utf-8") as handle:
+        for line in handle:
+            if '"type":"event"' not in line:
+                continue
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if record.get("t_s") is not None:
+                events.append(record)
+    return events
+
+
+def reaction_figures(fault: Fault, events: list[dict[str, Any]]) -> dict[str, Any]:
+    """When the boat noticed the fault (its first reaction event after the fault
+    began) and when it had got over it (its first recovery event after that), both
+    from the fault's start."""
+    reacts, recovers = REACTIONS[fault.kind]
+    reaction = next((e for e in events if e["event"] in reacts and e["t_s"] >= fault.start_s - 1e-9), None)
+    recovery = None if reaction is None else next(
+        (e for e in events if e["event"] in recovers and e["t_s"] >= reaction["t_s"]), None)
+    return {
+        **fault.describe(),
+        "reaction": None if reaction is None else reaction["event"],
+        "time_to_react_s": None if reaction is None else round(reaction["t_s"] - fault.start_s, 3),
+        "time_to_recover_s": None if recovery is None else round(recovery["t_s"] - fault.start_s, 3),
+    }
+
+
 def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path) -> dict[str, Any]:
     """Per fault, and the scenario's headline figures over all its faults (the
     worst of each)."""
@@ -88,6 +130,8 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
         if fault.kind == "link_drop":
             figures.append(link_drop_figures(fault, samples, spec, _output_mode(spec, out_dir),
                                              scenario.control_period_s))
+        elif fault.kind in REACTIONS:
+            figures.append(reaction_figures(fault, boat_events(out_dir, fault.boat)))
         else:
             figures.append(fault.describe())
     out: dict[str, Any] = {"faults": figures}
@@ -98,4 +142,9 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
         out["thrust_stopped_in_time"] = all(f["thrust_stopped_in_time"] for f in links)
         out["failsafe_time_s"] = max(f["failsafe_time_s"] for f in links)
         out["resumed"] = all(f["resumed"] for f in links)
+    reactions = [f for f in figures if "time_to_react_s" in f]
+    if reactions:
+        for key in ("time_to_react_s", "time_to_recover_s"):
+            values = [f[key] for f in reactions]
+            out[key] = None if None in values else max(values)
     return out

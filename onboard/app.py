@@ -277,6 +277,8 @@ class BoatProcess:
             ready = False
             cmd = self.output.neutral()
         self._send(cmd, now_s)
+        for event, message, fields in self.output.take_events():
+            self.emit(event, message, **fields)
         record = {
             "type": "tick", "t_s": now_s, "ap_time_ms": self.latest_ap_ms, "tick": self.ticks,
             "wall_s": round(time.time(), 3), **self.stamps.fields(self.latest_ap_ms),

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from onboard.config_reader import FieldError, setting
+from onboard.control.thruster_health import ThrusterHealthConfig
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +81,7 @@ class ControlConfig:
     speed: SpeedControlConfig = SpeedControlConfig()
     rc: RcOutputConfig = RcOutputConfig()
     thrusters: ThrusterConfig = ThrusterConfig()
+    thruster_health: ThrusterHealthConfig = ThrusterHealthConfig()
 
     def __post_init__(self):
         if abs(round(self.period_s * 1000) - self.period_s * 1000) > 1e-6:

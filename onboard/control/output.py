@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from onboard.angles import wrap_pi
 from onboard.boat_log import log_value
 from onboard.control.config import ControlConfig, RcOutputConfig
 from onboard.control.heading import HeadingController
@@ -21,6 +22,7 @@ from onboard.control.own_state import AttitudeState, OwnState
 from onboard.control.pid import clamp
 from onboard.control.speed import SpeedController
 from onboard.control.thrust import net_thrust, pair_for_net_and_yaw, yaw_thrust
+from onboard.control.thruster_health import ThrusterHealthMonitor, compensate
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,11 +107,42 @@ class SteerThrottleOutput:
         self.thrusters = cfg.thrusters
         self.heading = HeadingController(cfg.heading)
         self.speed = SpeedController(cfg.speed)
+        self.pods = ThrusterHealthMonitor(cfg.thruster_health, cfg.thrusters.thrust_exponent)
+        self._events: list[tuple[str, str, dict]] = []
+
+    def take_events(self) -> list[tuple[str, str, dict]]:
+        """What the pod monitor found since the last call: (event, message, fields)."""
+        events, self._events = self._events, []
+        return events
+
+    def _through_pods(self, steering: float, throttle: float, heading_error_rad: float,
+                      yaw_rate_radps: float, dt_s: float) -> tuple[float, float]:
+        """The loops' command as the pods can carry it: evened out around a weak pod,
+        nothing with a dead one (onboard/control/thruster_health.py)."""
+        if not self.pods.cfg.enabled:
+            return steering, throttle
+        was = self.pods.health.state
+        found = self.pods.update(steering, throttle, heading_error_rad, yaw_rate_radps, dt_s)
+        self._events.extend(found)
+        health = self.pods.health
+        if health.state == "weak" and was == "ok":
+            # the integrator held the bias the weak pod needed; evened out, it must not
+            self.heading.integrator.reset()
+        if health.state == "dead":
+            self.heading.reset()
+            self.speed.reset()
+            return 0.0, 0.0
+        if health.state == "weak":
+            return compensate(steering, throttle, health.shares, self.thrusters.thrust_exponent)
+        return steering, throttle
 
     def command(self, heading_cmd_rad: float, speed_cmd_mps: float, state: OwnState,
                 dt_s: float) -> RcOverrideCommand:
         steering = self.heading.step(heading_cmd_rad, state.heading_rad, state.yaw_rate_radps, dt_s)
         throttle = self.speed.step(speed_cmd_mps, state.surge_over_ground_mps, dt_s)
+        steering, throttle = self._through_pods(steering, throttle,
+                                                wrap_pi(heading_cmd_rad - state.heading_rad),
+                                                state.yaw_rate_radps, dt_s)
         return rc_command(steering, throttle, self.rc)
 
     def command_open_loop_speed(self, heading_cmd_rad: float, speed_cmd_mps: float,
@@ -124,6 +157,9 @@ class SteerThrottleOutput:
         if t.skid_steer:
             steering, throttle = skid_steer_open_loop(steering, throttle, t.thrust_exponent,
                                                       t.reverse_thrust_ratio)
+        steering, throttle = self._through_pods(steering, throttle,
+                                                wrap_pi(heading_cmd_rad - attitude.heading_rad),
+                                                attitude.yaw_rate_radps, dt_s)
         return rc_command(steering, throttle, self.rc)
 
     def neutral(self) -> RcOverrideCommand:
@@ -145,6 +181,9 @@ class GuidedOutput:
 
     def __init__(self, cfg: ControlConfig):
         del cfg  # the autopilot's own loops (ATC_STR_*, ATC_SPEED_*) do the control
+
+    def take_events(self) -> list[tuple[str, str, dict]]:
+        return []     # the autopilot's loops drive the pods: nothing to watch here
 
     def command(self, heading_cmd_rad: float, speed_cmd_mps: float, state: OwnState,
                 dt_s: float) -> VelocityCommand:

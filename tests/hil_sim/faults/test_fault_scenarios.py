@@ -15,3 +15,19 @@ def test_link_loss_stops_the_pods_within_the_failsafe_time_and_resumes(tmp_path)
     # longer than FS_GCS_TIMEOUT + FS_TIMEOUT: the GCS failsafe held it too
     assert drop["hold_after_loss_s"] is not None and 6.5 <= drop["hold_after_loss_s"] <= 6.7
     assert drop["resumed_after_s"] < 3.0
+
+
+def test_thruster_fail_is_noticed_evened_out_and_the_line_finished(tmp_path):
+    metrics = run_swarm("thruster-fail", tmp_path, 20650, "--no-plots")
+    assert metrics["ended_by"] == "mission_complete"
+    (fault,) = metrics["faults"]
+    assert fault["reaction"] == "thruster_weak"
+    assert 0 < metrics["time_to_react_s"] < 40 and metrics["time_to_recover_s"] > metrics["time_to_react_s"]
+    assert metrics["cross_track_max_m"] < 2.0
+
+
+def test_a_dead_pod_is_told_from_a_weak_one_and_the_boat_stops(tmp_path):
+    metrics = run_swarm("thruster-fail", tmp_path, 20750, "--no-plots", "--duration", "90",
+                        "--fault", "thruster:1:30::pod=2,mode=dead")
+    dead = [f for f in metrics["faults"] if f["mode"] == "dead"]
+    assert dead and dead[0]["reaction"] == "thruster_dead" and dead[0]["time_to_recover_s"] is None

@@ -78,6 +78,7 @@ def link_drop_figures(fault: Fault, samples: list[dict[str, Any]], spec: BoatSpe
 # the boat-log events that are a boat's reaction to a fault, and its recovery
 REACTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "thruster": (("thruster_weak", "thruster_dead"), ("thruster_compensated",)),
+    "gps_loss": (("position_coasting", "position_uncertain_hold"), ("position_regained",)),
 }
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from onboard.control.own_state import OwnState
 from onboard.mission.geometry import bearing_rad, distance_m, path_frame_errors
 from onboard.config_reader import FieldError, setting
+from onboard.estimation.dead_reckoning import CoastConfig
 from onboard.mission.los import GuidanceConfig, IntegralLos
 
 Point = tuple[float, float]
@@ -60,6 +61,7 @@ class WaypointsConfig:
     guidance: GuidanceConfig = GuidanceConfig()
     at_end: str = setting("hold", choices=("hold", "stop"))
     hold_speed_mps: float = setting(0.5, gt=0)          # to come back inside the radius when holding
+    coast: CoastConfig = CoastConfig()                 # through a lost fix (onboard/estimation/dead_reckoning.py)
 
     def __post_init__(self):
         if len(self.waypoints_ned_m) < 2 and not self.start_from_current_position:

@@ -31,3 +31,16 @@ def test_a_dead_pod_is_told_from_a_weak_one_and_the_boat_stops(tmp_path):
                         "--fault", "thruster:1:30::pod=2,mode=dead")
     dead = [f for f in metrics["faults"] if f["mode"] == "dead"]
     assert dead and dead[0]["reaction"] == "thruster_dead" and dead[0]["time_to_recover_s"] is None
+
+
+def test_gps_loss_coasts_slows_holds_and_takes_the_line_up_again(tmp_path):
+    metrics = run_swarm("gps-loss", tmp_path, 20850, "--no-plots")
+    assert metrics["ended_by"] == "mission_complete"
+    (fault,) = metrics["faults"]
+    assert fault["reaction"] == "position_coasting"
+    assert metrics["time_to_react_s"] <= 1.0                 # coast after 0.5 s without a fix
+    assert 20.0 <= metrics["time_to_recover_s"] <= 21.0      # the fix returns at 20 s
+    events = (tmp_path / "boat-1.jsonl").read_text()
+    assert '"event":"position_uncertain_hold"' in events
+    # neutral commands through the 20 s drifted the boat 7.7 m off the line (seed 1)
+    assert metrics["cross_track_max_m"] < 5.0

@@ -10,6 +10,8 @@ and logs each fault's start and end as events (docs/faults.md).
 Kinds:
   link_drop        every MAVLink byte between the boat and its autopilot is lost
   gps_loss         the autopilot's GPS gives no fix (SITL's SIM_GPS_DISABLE)
+  camera_blackout  the boat's cameras see nothing: no frames leave its rig (camera
+                   fidelity), its neighbour records are empty (sensor fidelity)
   thruster         pod `pod` (1 = the first thruster of the boat model) is `dead`
                    (no thrust), `stuck` at command `value`, or `weak` (thrust times
                    `value`)
@@ -20,7 +22,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
-KINDS = ("link_drop", "gps_loss", "thruster")
+KINDS = ("link_drop", "gps_loss", "thruster", "camera_blackout")
 THRUSTER_MODES = ("dead", "stuck", "weak")
 CAMERA_EFFECTS = ("fog", "noise", "low_light", "glare", "dirty_lens")
 

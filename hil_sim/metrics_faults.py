@@ -79,6 +79,7 @@ def link_drop_figures(fault: Fault, samples: list[dict[str, Any]], spec: BoatSpe
 REACTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "thruster": (("thruster_weak", "thruster_dead"), ("thruster_compensated",)),
     "gps_loss": (("position_coasting", "position_uncertain_hold"), ("position_regained",)),
+    "camera_blackout": (("sight_lost", "sight_hold"), ("sight_regained",)),
 }
 
 

@@ -183,7 +183,7 @@ class SimRunner:
         truths = {b.boat_id: b.truth for b in self.boats}
         objects = None
         for boat in self.boats:
-            if not boat.camera_rig.due(self.sim_time_s):
+            if not boat.camera_rig.due(self.sim_time_s) or self._blacked_out(boat):
                 continue
             if objects is None:            # one scene per instant, shared by every rig
                 objects = scene_objects(truths, self._cube)
@@ -298,7 +298,8 @@ class SimRunner:
         records = self.relative_sensor.observe(self.sim_time_s, ids, north, east, heading)
         deliver_at = self.sim_time_s + self.relative_sensor.config.latency_s - 1e-9
         for boat in self.boats:
-            header = observations_header_json(round(self.sim_time_s * 1000), records[boat.boat_id])
+            seen = [] if self._blacked_out(boat) else records[boat.boat_id]
+            header = observations_header_json(round(self.sim_time_s * 1000), seen)
             boat.perception_queue.append((deliver_at, header, b""))
             if self.relative_sensor.config.latency_s <= 0:
                 self._deliver_perception(boat, self.sim_time_s)
@@ -329,6 +330,10 @@ class SimRunner:
     def _fault_event(self, name: str, now_s: float, **fields) -> None:
         if self.log:
             self.log.event(name, now_s, **fields)
+
+    def _blacked_out(self, boat: SimBoat) -> bool:
+        """Its cameras see nothing: no frames leave its rig, its records are empty."""
+        return bool(boat.faults_now) and any(f.kind == "camera_blackout" for f in boat.faults_now)
 
     def _link_dropped(self, boat: SimBoat) -> bool:
         return any(f.kind == "link_drop" for f in boat.faults_now)

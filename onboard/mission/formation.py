@@ -11,18 +11,20 @@ speed go to the heading loop and the open-loop throttle."""
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from onboard.boat_log import log_value as _r
-from onboard.config_reader import Section
+from onboard.config_reader import Section, read_dataclass
 from onboard.control.own_state import AttitudeState
 from onboard.formation.params import ControlParams, params_for_shape
 from onboard.formation.gain_design import GainDesign, GainDesignError, load_gains
 from onboard.formation.shapes import ShapeError
 from onboard.mission.base import Guidance, Mission, MissionCommandError, attitude_log_fields
 from onboard.mission.formation_guidance import FormationGuidance, FormationStatus
+from onboard.mission.sight import BlindConfig, SightWatch
 from onboard.perception.attitude_history import AttitudeHistory
 from onboard.perception.config import seen_through
 from onboard.perception.frame_queue import process_frames
@@ -43,6 +45,7 @@ class FormationConfig:
     shape_name: str                   # from the gains file, for the log and status lines
     neighbour_ids: tuple[int, ...]    # the boats this one senses in the design
     design: GainDesign = field(repr=False, compare=False, default=None)
+    blind: BlindConfig = BlindConfig()   # what it does when it sees nobody (onboard/mission/sight.py)
 
 
 _WAYPOINT_KEYS = ("waypoints_ned_m", "speed_mps", "start_from_current_position", "guidance",
@@ -87,10 +90,12 @@ def read_formation_config(s: Section, boat_id: int) -> FormationConfig:
         params_for_shape(shape, **overrides)
     except ValueError as exc:
         raise f.error("control", str(exc)) from None
+    blind = read_dataclass(f.section("blind"), BlindConfig)
     f.finish()
     s.finish()
     return FormationConfig(gains_file=gains_file, control_overrides=tuple(sorted(overrides.items())),
-                           shape_name=shape.name, neighbour_ids=tuple(sorted(row)), design=design)
+                           shape_name=shape.name, neighbour_ids=tuple(sorted(row)), design=design,
+                           blind=blind)
 
 
 class FormationMission(Mission):
@@ -112,6 +117,7 @@ class FormationMission(Mission):
         self.design = self.cfg.design
         self.guidance = self._guidance(self.design)
         self.neighbours = NeighbourTable(own_id=boat.boat_id)
+        self.sight = SightWatch(self.cfg.blind)
         keep_ms = max(_ATTITUDE_HISTORY_MIN_MS, int(round(4000 * boat.perception.max_age_s)))
         self.attitudes = AttitudeHistory(keep_ms)     # for the table and the camera pipeline
         self.front_end = None           # made at the first camera frame
@@ -165,8 +171,16 @@ class FormationMission(Mission):
 
     def step(self, attitude: AttitudeState, now_s: float, dt_s: float) -> Guidance:
         self.status = status = self.guidance.step(attitude, self.seen, now_s)
-        return Guidance(status.active and status.heading_cmd_rad is not None, status.heading_cmd_rad,
-                        status.speed_cmd_mps)
+        heading, speed = status.heading_cmd_rad, status.speed_cmd_mps
+        if self.cfg.blind.enabled:
+            ranges = [math.hypot(r.x_fwd_m, r.y_stbd_m) for r in self.seen.values()]
+            for event, message, fields_ in self.sight.update(now_s, ranges):
+                self.host.emit(event, message, **fields_)
+            if self.sight.phase != "seeing":
+                factor = self.sight.speed_factor(now_s)
+                heading, speed = attitude.heading_rad, speed * factor
+                return Guidance(status.active, heading, speed)
+        return Guidance(status.active and heading is not None, heading, speed)
 
     def tick_fields(self, now_s: float, attitude: AttitudeState | None) -> dict[str, Any]:
         seen = self.seen

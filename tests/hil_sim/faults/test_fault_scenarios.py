@@ -44,3 +44,12 @@ def test_gps_loss_coasts_slows_holds_and_takes_the_line_up_again(tmp_path):
     assert '"event":"position_uncertain_hold"' in events
     # neutral commands through the 20 s drifted the boat 7.7 m off the line (seed 1)
     assert metrics["cross_track_max_m"] < 5.0
+
+
+def test_camera_blackout_slows_holds_and_rejoins(tmp_path):
+    metrics = run_swarm("camera-blackout", tmp_path, 20950, "--no-plots")
+    assert_converged(metrics)
+    (fault,) = metrics["faults"]
+    assert fault["reaction"] == "sight_lost"
+    assert metrics["time_to_react_s"] <= 2.0                 # perception max age + slow_after_s
+    assert 10.0 <= metrics["time_to_recover_s"] <= 11.0      # the cameras see again at 10 s

@@ -12,6 +12,8 @@ Kinds:
   gps_loss         the autopilot's GPS gives no fix (SITL's SIM_GPS_DISABLE)
   camera_blackout  the boat's cameras see nothing: no frames leave its rig (camera
                    fidelity), its neighbour records are empty (sensor fidelity)
+  fog              the boat's cameras see through fog of `visibility_m` (the renderer's
+                   Koschmieder fog; the sensor model's calibrated detection range)
   thruster         pod `pod` (1 = the first thruster of the boat model) is `dead`
                    (no thrust), `stuck` at command `value`, or `weak` (thrust times
                    `value`)
@@ -22,7 +24,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
-KINDS = ("link_drop", "gps_loss", "thruster", "camera_blackout")
+KINDS = ("link_drop", "gps_loss", "thruster", "camera_blackout", "fog")
 THRUSTER_MODES = ("dead", "stuck", "weak")
 CAMERA_EFFECTS = ("fog", "noise", "low_light", "glare", "dirty_lens")
 
@@ -42,6 +44,7 @@ class Fault:
     value: float = 0.0           # thruster: the stuck command in [-1, 1] or the weak factor in [0, 1]
     effect: str = "fog"          # camera_degrade
     strength: float = 1.0        # camera_degrade, in (0, 1]
+    visibility_m: float = math.inf   # fog: meteorological visibility
 
     def active(self, now_s: float) -> bool:
         return self.start_s <= now_s < self.end_s
@@ -54,6 +57,8 @@ class Fault:
             fields.update(pod=self.pod, mode=self.mode, value=self.value)
         elif self.kind == "camera_degrade":
             fields.update(effect=self.effect, strength=self.strength)
+        elif self.kind == "fog":
+            fields.update(visibility_m=self.visibility_m)
         return fields
 
 
@@ -110,6 +115,12 @@ def fault_from_mapping(data: Any, where: str = "fault") -> Fault:
             raise FaultError(f"{_at(where, 'value')}: expected a number in [{low:g}, 1] for a {mode} thruster, "
                              f"got {value:g}")
         fault = Fault(kind, boat, start_s, end_s, pod=pod, mode=mode, value=value)
+    elif kind == "fog":
+        known |= {"visibility_m"}
+        visibility = _number(data, "visibility_m", where)
+        if not 0.0 < visibility < math.inf:
+            raise FaultError(f"{_at(where, 'visibility_m')}: expected a distance > 0, got {visibility:g}")
+        fault = Fault(kind, boat, start_s, end_s, visibility_m=visibility)
     elif kind == "camera_degrade":
         known |= {"effect", "strength"}
         effect = _choice(data, "effect", where, CAMERA_EFFECTS, "fog")

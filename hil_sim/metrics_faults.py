@@ -80,6 +80,7 @@ REACTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "thruster": (("thruster_weak", "thruster_dead"), ("thruster_compensated",)),
     "gps_loss": (("position_coasting", "position_uncertain_hold"), ("position_regained",)),
     "camera_blackout": (("sight_lost", "sight_hold"), ("sight_regained",)),
+    "fog": (("sight_lost", "sight_hold"), ("sight_regained",)),
 }
 
 
@@ -144,9 +145,12 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
         out["thrust_stopped_in_time"] = all(f["thrust_stopped_in_time"] for f in links)
         out["failsafe_time_s"] = max(f["failsafe_time_s"] for f in links)
         out["resumed"] = all(f["resumed"] for f in links)
-    reactions = [f for f in figures if "time_to_react_s" in f]
-    if reactions:
-        for key in ("time_to_react_s", "time_to_recover_s"):
-            values = [f[key] for f in reactions]
-            out[key] = None if None in values else max(values)
+    watched = [f for f in figures if "time_to_react_s" in f]
+    if watched:
+        # over the faults a boat reacted to (a fog bank's far boats may see nothing amiss)
+        reacted = [f for f in watched if f["time_to_react_s"] is not None]
+        out["reacted"] = len(reacted)
+        out["time_to_react_s"] = max((f["time_to_react_s"] for f in reacted), default=None)
+        recovered = [f["time_to_recover_s"] for f in reacted]
+        out["time_to_recover_s"] = None if not reacted or None in recovered else max(recovered)
     return out

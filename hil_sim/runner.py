@@ -30,6 +30,7 @@ from hil_sim.physics.hull import load_boat_model
 from hil_sim.run_log import RunLog, boat_step_record
 from hil_sim.perception_server import PerceptionServer
 from hil_sim.scenario import BoatSpec, Scenario, autopilot_port
+from hil_sim.sensing.fog import fog_detection_range_m
 from hil_sim.sensing.relative_sensor import (RelativeSensor, observations_header_json,
                                              relative_sensor_config_from_mapping)
 from onboard.perception.wire import perception_port
@@ -185,6 +186,8 @@ class SimRunner:
         for boat in self.boats:
             if not boat.camera_rig.due(self.sim_time_s) or self._blacked_out(boat):
                 continue
+            fog_m = self._fog_visibility_m(boat)
+            boat.camera_rig.set_fog(math.inf if fog_m is None else fog_m)
             if objects is None:            # one scene per instant, shared by every rig
                 objects = scene_objects(truths, self._cube)
             for header, payload in boat.camera_rig.capture_due(self.sim_time_s, truths, self._cube, objects):
@@ -299,6 +302,10 @@ class SimRunner:
         deliver_at = self.sim_time_s + self.relative_sensor.config.latency_s - 1e-9
         for boat in self.boats:
             seen = [] if self._blacked_out(boat) else records[boat.boat_id]
+            fog_m = self._fog_visibility_m(boat)
+            if seen and fog_m is not None:
+                reach_m = fog_detection_range_m(fog_m)
+                seen = [r for r in seen if math.hypot(r.x_fwd_m, r.y_stbd_m) <= reach_m]
             header = observations_header_json(round(self.sim_time_s * 1000), seen)
             boat.perception_queue.append((deliver_at, header, b""))
             if self.relative_sensor.config.latency_s <= 0:
@@ -334,6 +341,12 @@ class SimRunner:
     def _blacked_out(self, boat: SimBoat) -> bool:
         """Its cameras see nothing: no frames leave its rig, its records are empty."""
         return bool(boat.faults_now) and any(f.kind == "camera_blackout" for f in boat.faults_now)
+
+    @staticmethod
+    def _fog_visibility_m(boat: SimBoat) -> float | None:
+        """The visibility of the thickest fog the boat's cameras are in (None: clear)."""
+        fogs = [f.visibility_m for f in boat.faults_now if f.kind == "fog"]
+        return min(fogs) if fogs else None
 
     def _link_dropped(self, boat: SimBoat) -> bool:
         return any(f.kind == "link_drop" for f in boat.faults_now)

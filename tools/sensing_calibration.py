@@ -45,11 +45,12 @@ def _truth(north: float, east: float, heading: float) -> VehicleTruth:
 
 
 def measure_cell(range_m: float, off_axis_deg: float, trials: int, seed: int = 0,
-                 pipeline: VisionPipeline | None = None) -> dict:
-    """One (range, off-axis angle) cell with the rig's forward camera."""
+                 pipeline: VisionPipeline | None = None, effects: CameraEffects | None = None) -> dict:
+    """One (range, off-axis angle) cell with the rig's forward camera (daylight
+    sensor effects unless `effects` are given: fog, for instance)."""
     camera = camera_rig_spec({"fidelity": "camera", "cameras": ALL_ROUND_CAMERAS}).cameras[0].camera
     pipeline = pipeline or VisionPipeline(vision_config_from_dict({"cube": {"enabled": False}}), own_boat_id=1)
-    renderer = CameraRenderer(camera, CameraEffects(), seed=seed)
+    renderer = CameraRenderer(camera, effects if effects is not None else CameraEffects(), seed=seed)
     rng = np.random.default_rng(seed)
     observer = body_pose(0.0, 0.0, 0.0)              # boat 1 at the origin, looking north
     m = camera.mount
@@ -95,15 +96,20 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--out", default=None)
+    parser.add_argument("--fog-visibility", type=float, default=None, metavar="M",
+                        help="render in fog of this meteorological visibility (the fog fault's calibration)")
+    parser.add_argument("--off-axis", default=None, metavar="DEG,...", help="off-axis angles (default 0,25,40)")
     args = parser.parse_args(argv)
+    effects = None if args.fog_visibility is None else CameraEffects(fog_visibility_m=args.fog_visibility)
+    off_axis = OFF_AXIS_DEG if args.off_axis is None else tuple(float(v) for v in args.off_axis.split(","))
     pipeline = VisionPipeline(vision_config_from_dict({"cube": {"enabled": False}}), own_boat_id=1)
     rows = []
     start = time.perf_counter()
     print("| range m | off axis deg | detection | range err mean m | range err sd m | model range sd m "
           "| bearing err sd deg | model bearing sd deg |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for k, (range_m, off) in enumerate((r, o) for r in RANGES_M for o in OFF_AXIS_DEG):
-        row = measure_cell(range_m, off, args.trials, seed=k, pipeline=pipeline)
+    for k, (range_m, off) in enumerate((r, o) for r in RANGES_M for o in off_axis):
+        row = measure_cell(range_m, off, args.trials, seed=k, pipeline=pipeline, effects=effects)
         rows.append(row)
         print(f"| {range_m:g} | {off:g} | {row['detection_rate']:.2f} | {row['range_err_mean_m']} | "
               f"{row['range_err_sd_m']} | {row['model_range_sd_m']} | {row['bearing_err_sd_deg']} | "

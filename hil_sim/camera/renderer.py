@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
-from hil_sim.camera.scene import SceneObject
+from hil_sim.camera.scene import Appearance, SceneObject
 from hil_sim.camera.tag_texture import CELLS_BLACK_SQUARE, CELLS_WITH_BORDER, TEXELS_PER_CELL, tag_texture
 from onboard.perception.camera_model import CameraInfo, CameraIntrinsics
 from onboard.perception.geometry import Pose
@@ -39,6 +39,20 @@ NEAR_PLANE_M = 0.05
 # rendered edges sit within 0.01-0.07 px of the true ones at 2-12 m, with this cap.)
 MAX_SUPERSAMPLED_PATCH_PX = 512
 _NOISE_BANK_MARGIN_PX = 64
+
+
+# -ln(0.02): Koschmieder's visibility is where the contrast falls to 2 %
+FOG_CONTRAST_THRESHOLD_LN = 3.912
+# where the water and sky behind the objects take the fog
+FOG_BACKGROUND_M = 30.0
+
+
+def fogged(appearance: Appearance, transmission: float, fog_gray: int) -> Appearance:
+    """An object's radiances as seen through fog of this transmission."""
+    def blend(gray: int) -> int:
+        return int(round(transmission * gray + (1.0 - transmission) * fog_gray))
+    return replace(appearance, face_gray=blend(appearance.face_gray), tag_white=blend(appearance.tag_white),
+                   tag_black=blend(appearance.tag_black), top_gray=blend(appearance.top_gray))
 
 
 @dataclass(frozen=True)
@@ -55,6 +69,12 @@ class CameraEffects:
     exposure_jitter: float = 0.02
     light_level: float = 1.0
     gain: float = 1.0
+    # Fog (Koschmieder): an object at distance d keeps a fraction t = exp(-3.912 d / V)
+    # of its radiance and takes (1 - t) of the fog's own grey; V is the meteorological
+    # visibility (t = 2 % there). The water and sky behind take the fog at
+    # FOG_BACKGROUND_M. inf: clear air.
+    fog_visibility_m: float = math.inf
+    fog_gray: int = 200
 
     def __post_init__(self) -> None:
         for name in ("exposure_s", "read_noise_dn", "shot_noise_dn2_per_dn", "exposure_jitter"):
@@ -64,6 +84,16 @@ class CameraEffects:
             raise ValueError(f"camera effects light_level must be in (0, 1], got {self.light_level}")
         if not (self.gain > 0.0 and math.isfinite(self.gain)):
             raise ValueError(f"camera effects gain must be > 0, got {self.gain}")
+        if not self.fog_visibility_m > 0.0:
+            raise ValueError(f"camera effects fog_visibility_m must be > 0, got {self.fog_visibility_m}")
+        if not 0 <= self.fog_gray <= 255:
+            raise ValueError(f"camera effects fog_gray must be 0..255, got {self.fog_gray}")
+
+    def fog_transmission(self, distance_m: float) -> float:
+        """The fraction of an object's radiance that reaches the camera through the fog."""
+        if math.isinf(self.fog_visibility_m):
+            return 1.0
+        return math.exp(-FOG_CONTRAST_THRESHOLD_LN * distance_m / self.fog_visibility_m)
 
     @staticmethod
     def ideal() -> "CameraEffects":
@@ -327,6 +357,10 @@ class CameraRenderer:
         T_world_cam = self.camera_pose(T_world_body)
         T_cam_world = T_world_cam.inverse()
         canvas = self._background(T_world_cam.R).copy()
+        fog = self.effects
+        if not math.isinf(fog.fog_visibility_m):
+            t_bg = fog.fog_transmission(FOG_BACKGROUND_M)
+            canvas = cv2.addWeighted(canvas, t_bg, np.full_like(canvas, fog.fog_gray), 1.0 - t_bg, 0.0)
         drawable = []
         for obj in objects:
             if own_boat_id is not None and obj.boat_id == own_boat_id:
@@ -338,7 +372,9 @@ class CameraRenderer:
                 continue                               # wholly behind the camera
             drawable.append((float(np.linalg.norm(centre_cam)), obj))
         drawable.sort(key=lambda item: -item[0])       # painter's order: far first
-        for _, obj in drawable:
+        for distance_m, obj in drawable:
+            if not math.isinf(fog.fog_visibility_m):
+                obj = replace(obj, appearance=fogged(obj.appearance, fog.fog_transmission(distance_m), fog.fog_gray))
             self._draw_object(canvas, T_cam_world, obj)
         if self._maps is not None:
             canvas = cv2.remap(canvas, self._maps[0], self._maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)

@@ -13,7 +13,7 @@ shows the world at that instant, the boat's own hull left out.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -60,6 +60,12 @@ class CameraRig:
                           for i, c in enumerate(cameras)]
         self._rng = np.random.default_rng(seed)
         self._next_index = [0 for _ in cameras]
+
+    def set_fog(self, visibility_m: float) -> None:
+        """Every camera of the rig in fog of this visibility (inf: clear air)."""
+        for i, renderer in enumerate(self.renderers):
+            if renderer.effects.fog_visibility_m != visibility_m:
+                self.renderers[i] = renderer.with_effects(replace(renderer.effects, fog_visibility_m=visibility_m))
 
     def due(self, now_s: float) -> list[int]:
         """Indices of the cameras with a capture at or before now_s not yet taken."""

@@ -53,3 +53,11 @@ def test_camera_blackout_slows_holds_and_rejoins(tmp_path):
     assert fault["reaction"] == "sight_lost"
     assert metrics["time_to_react_s"] <= 2.0                 # perception max age + slow_after_s
     assert 10.0 <= metrics["time_to_recover_s"] <= 11.0      # the cameras see again at 10 s
+
+
+def test_the_raft_forms_through_a_fog_bank(tmp_path):
+    metrics = run_swarm("fog", tmp_path, 21050, "--no-plots")
+    assert_converged(metrics)
+    assert len(metrics["faults"]) == 6 and metrics["reacted"] >= 1
+    assert metrics["time_to_react_s"] <= 2.0
+    assert metrics["time_to_recover_s"] is not None and metrics["time_to_recover_s"] < 40.0

@@ -12,7 +12,8 @@ from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path
 
 @pytest.mark.parametrize("text", ["link_drop:3:20:28", "gps_loss:1:10:end", "gps_loss:2:5:",
                                   "thruster:2:30::pod=2,mode=stuck,value=0.4",
-                                  "thruster:1:0:60:mode=weak,value=0.25"])
+                                  "thruster:1:0:60:mode=weak,value=0.25",
+                                  "fog:2:20:60:visibility_m=10.0", "camera_blackout:1:3:9"])
 def test_the_command_line_form_reads_back_to_the_same_fault(text):
     fault = fault_from_text(text)
     assert fault_from_text(fault_text(fault)) == fault
@@ -30,6 +31,8 @@ def test_a_fault_without_an_end_lasts_the_run():
     ("thruster:2:30::mode=stuck,value=3", "value: expected a number in [-1, 1]"),
     ("thruster:2:30::mode=weak,value=-0.5", "value: expected a number in [0, 1]"),
     ("bogus:1:2:3", "kind: expected one of link_drop"),
+    ("fog:1:2:3", "visibility_m: missing"),
+    ("fog:1:2:3:visibility_m=0", "visibility_m: expected a distance > 0"),
     ("thruster:1:0::colour=red", "colour: unknown key for a thruster fault"),
     ("gps_loss:x:1:2", "boat: expected a boat id"),
     ("gps_loss:1:-1:2", "start_s: expected a time >= 0"),

@@ -26,7 +26,6 @@ from typing import Any, Callable, Iterable, Sequence
 
 KINDS = ("link_drop", "gps_loss", "thruster", "camera_blackout", "fog")
 THRUSTER_MODES = ("dead", "stuck", "weak")
-CAMERA_EFFECTS = ("fog", "noise", "low_light", "glare", "dirty_lens")
 
 
 class FaultError(ValueError):
@@ -42,8 +41,6 @@ class Fault:
     pod: int = 1                 # thruster: 1-based index into the boat model's thrusters
     mode: str = "dead"           # thruster: dead | stuck | weak
     value: float = 0.0           # thruster: the stuck command in [-1, 1] or the weak factor in [0, 1]
-    effect: str = "fog"          # camera_degrade
-    strength: float = 1.0        # camera_degrade, in (0, 1]
     visibility_m: float = math.inf   # fog: meteorological visibility
 
     def active(self, now_s: float) -> bool:
@@ -55,8 +52,6 @@ class Fault:
                                   "end_s": None if math.isinf(self.end_s) else self.end_s}
         if self.kind == "thruster":
             fields.update(pod=self.pod, mode=self.mode, value=self.value)
-        elif self.kind == "camera_degrade":
-            fields.update(effect=self.effect, strength=self.strength)
         elif self.kind == "fog":
             fields.update(visibility_m=self.visibility_m)
         return fields
@@ -121,13 +116,6 @@ def fault_from_mapping(data: Any, where: str = "fault") -> Fault:
         if not 0.0 < visibility < math.inf:
             raise FaultError(f"{_at(where, 'visibility_m')}: expected a distance > 0, got {visibility:g}")
         fault = Fault(kind, boat, start_s, end_s, visibility_m=visibility)
-    elif kind == "camera_degrade":
-        known |= {"effect", "strength"}
-        effect = _choice(data, "effect", where, CAMERA_EFFECTS, "fog")
-        strength = _number(data, "strength", where, 1.0)
-        if not 0.0 < strength <= 1.0:
-            raise FaultError(f"{_at(where, 'strength')}: expected a number in (0, 1], got {strength:g}")
-        fault = Fault(kind, boat, start_s, end_s, effect=effect, strength=strength)
     unknown = sorted(set(data) - known)
     if unknown:
         raise FaultError(f"{_at(where, unknown[0])}: unknown key for a {kind} fault (typo?); "

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from onboard.control.own_state import OwnState
 from onboard.mission.geometry import bearing_rad, distance_m, path_frame_errors
 from onboard.config_reader import FieldError, setting
+from onboard.estimation.dead_reckoning import CoastConfig
 from onboard.mission.los import GuidanceConfig, IntegralLos
 
 Point = tuple[float, float]
@@ -79,6 +80,7 @@ class WaypointsConfig:
     at_end: str = setting("hold", choices=("hold", "stop"))
     hold_speed_mps: float = setting(0.5, gt=0)          # to come back inside the radius when holding
     resume_cross_track_m: float = setting(10.0, ge=0)   # alongside a leg this close: resume it (0: never)
+    coast: CoastConfig = CoastConfig()                 # through a lost fix (onboard/estimation/dead_reckoning.py)
 
     def __post_init__(self):
         if len(self.waypoints_ned_m) < 2 and not self.start_from_current_position:

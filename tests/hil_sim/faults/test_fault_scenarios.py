@@ -1,0 +1,63 @@
+"""The fault scenarios end to end (`scarab swarm NAME`), each checked on its own numbers."""
+import pytest
+from swarm_runs import assert_converged, run_swarm
+
+pytestmark = pytest.mark.timeout(900)
+
+
+def test_link_loss_stops_the_pods_within_the_failsafe_time_and_resumes(tmp_path):
+    metrics = run_swarm("link-loss", tmp_path, 20550, "--no-plots")
+    assert_converged(metrics)
+    assert metrics["failsafe_time_s"] == 1.0
+    assert 0 < metrics["thrust_zero_after_loss_s"] <= 1.1 and metrics["thrust_stopped_in_time"]
+    assert metrics["resumed"] is True
+    (drop,) = metrics["faults"]
+    # longer than FS_GCS_TIMEOUT + FS_TIMEOUT: the GCS failsafe held it too
+    assert drop["hold_after_loss_s"] is not None and 6.5 <= drop["hold_after_loss_s"] <= 6.7
+    assert drop["resumed_after_s"] < 3.0
+
+
+def test_thruster_fail_is_noticed_evened_out_and_the_line_finished(tmp_path):
+    metrics = run_swarm("thruster-fail", tmp_path, 20650, "--no-plots")
+    assert metrics["ended_by"] == "mission_complete"
+    (fault,) = metrics["faults"]
+    assert fault["reaction"] == "thruster_weak"
+    assert 0 < metrics["time_to_react_s"] < 40 and metrics["time_to_recover_s"] > metrics["time_to_react_s"]
+    assert metrics["cross_track_max_m"] < 2.0
+
+
+def test_a_dead_pod_is_told_from_a_weak_one_and_the_boat_stops(tmp_path):
+    metrics = run_swarm("thruster-fail", tmp_path, 20750, "--no-plots", "--duration", "90",
+                        "--fault", "thruster:1:30::pod=2,mode=dead")
+    dead = [f for f in metrics["faults"] if f["mode"] == "dead"]
+    assert dead and dead[0]["reaction"] == "thruster_dead" and dead[0]["time_to_recover_s"] is None
+
+
+def test_gps_loss_coasts_slows_holds_and_takes_the_line_up_again(tmp_path):
+    metrics = run_swarm("gps-loss", tmp_path, 20850, "--no-plots")
+    assert metrics["ended_by"] == "mission_complete"
+    (fault,) = metrics["faults"]
+    assert fault["reaction"] == "position_coasting"
+    assert metrics["time_to_react_s"] <= 1.0                 # coast after 0.5 s without a fix
+    assert 20.0 <= metrics["time_to_recover_s"] <= 21.0      # the fix returns at 20 s
+    events = (tmp_path / "boat-1.jsonl").read_text()
+    assert '"event":"position_uncertain_hold"' in events
+    # neutral commands through the 20 s drifted the boat 7.7 m off the line (seed 1)
+    assert metrics["cross_track_max_m"] < 5.0
+
+
+def test_camera_blackout_slows_holds_and_rejoins(tmp_path):
+    metrics = run_swarm("camera-blackout", tmp_path, 20950, "--no-plots")
+    assert_converged(metrics)
+    (fault,) = metrics["faults"]
+    assert fault["reaction"] == "sight_lost"
+    assert metrics["time_to_react_s"] <= 2.0                 # perception max age + slow_after_s
+    assert 10.0 <= metrics["time_to_recover_s"] <= 11.0      # the cameras see again at 10 s
+
+
+def test_the_raft_forms_through_a_fog_bank(tmp_path):
+    metrics = run_swarm("fog", tmp_path, 21050, "--no-plots")
+    assert_converged(metrics)
+    assert len(metrics["faults"]) == 6 and metrics["reacted"] >= 1
+    assert metrics["time_to_react_s"] <= 2.0
+    assert metrics["time_to_recover_s"] is not None and metrics["time_to_recover_s"] < 40.0

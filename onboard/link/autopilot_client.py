@@ -28,6 +28,12 @@ A client that does not take control (the idle mission) never claims: it never
 asks for a mode or arming and always hands the RC channels back. When the
 mission is over the client stands down (`stand_down`): it asks for HOLD, and
 disarms if told to, and never claims again, whatever the link does.
+
+It runs past 400 lines because the control policy is one state machine: claiming,
+a loss confirmed by two heartbeats, a hiccup in wall or autopilot time, a hand-over
+and a reclaim all read and write the same few fields, and the messages that ask
+for control are how its transitions act; split, each half would reach into the
+other's state.
 """
 from __future__ import annotations
 

@@ -173,6 +173,9 @@ def test_a_mode_change_with_steady_time_stamps_is_still_an_operator_takeover():
         wall.t += 0.1
         client.handle_message(attitude(20_000 + 100 * step))
     client.handle_message(heartbeat(HOLD, True))
+    wall.t += 0.1
+    client.handle_message(attitude(21_000))
+    client.handle_message(heartbeat(HOLD, True))        # a change is said twice before it counts
     assert "control_taken_over" in names(events) and not client.claiming
 
 

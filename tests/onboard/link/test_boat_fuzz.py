@@ -17,8 +17,9 @@ import threading
 import time
 
 import pytest
+import yaml
 
-from boat_harness import read_log, start_boat, start_sim, write_config
+from boat_harness import REPO, read_log, start_boat, start_sim, write_config
 from fuzz_udp import fuzz_runs, udp_receive_drops
 from hil_sim.run_log import read_run_log
 from mavlink_fuzz import FrameMaker
@@ -94,9 +95,16 @@ def fuzz_the_boat(tmp_path, frames: int):
     proxy = JunkProxy(port, maker)
     proxy.start()
     log = tmp_path / "boat.jsonl"
+    # a line that never ends, in a world that ends only by its duration: however fast
+    # the machine runs the sim, the boat is still driving when the junk stops
     config = write_config(tmp_path, proxy.port, **{"autopilot.heartbeat_timeout_s": 5.0,
-                                                   "mission.waypoints_ned_m": [[0, 0], [400, 0]]})
-    sim = start_sim(port, "--speed", "max", "--duration", "100000", "--out", str(tmp_path / "sim"))
+                                                   "mission.waypoints_ned_m": [[0, 0], [1_000_000, 0]]})
+    scenario = yaml.safe_load((REPO / "hil_sim" / "scenarios" / "line.yaml").read_text())
+    scenario["end"] = {"when": "duration"}
+    scenario["duration_s"] = 1_000_000
+    (tmp_path / "endless-line.yaml").write_text(yaml.safe_dump(scenario))
+    sim = start_sim(port, "--speed", "max", "--out", str(tmp_path / "sim"),
+                    scenario=str(tmp_path / "endless-line.yaml"))
     boat = start_boat(config)
     try:
         boat.wait_for("in control", 60)

@@ -9,13 +9,17 @@ from swarm_runs import assert_converged, run_swarm
 from hil_sim.scenario import resolve_scenario_path
 
 
-@pytest.mark.parametrize("shape,port_base", [("raft-2x3", 19550), ("x-5", 19650)])
-def test_shape_forms_from_random_starts(tmp_path, shape, port_base):
-    metrics = run_swarm(shape, tmp_path, port_base)
-    assert metrics["shape"] == shape and metrics["ended_by"] == "converged"
-    assert_converged(metrics)
+def _assert_plots(out):
     for picture in ("formation_error.png", "formation_snapshots.png", "track.png"):
-        assert (tmp_path / picture).stat().st_size > 10_000
+        assert (out / picture).stat().st_size > 10_000
+
+
+def test_x_forms_from_random_starts(tmp_path):
+    """(raft-2x3 from its random starts is the next test's run, made harder.)"""
+    metrics = run_swarm("x-5", tmp_path, 19650)
+    assert metrics["shape"] == "x-5" and metrics["ended_by"] == "converged"
+    assert_converged(metrics)
+    _assert_plots(tmp_path)
 
 
 def test_no_gps_rotated_compasses_and_a_shifted_world_change_nothing(tmp_path):
@@ -29,7 +33,9 @@ def test_no_gps_rotated_compasses_and_a_shifted_world_change_nothing(tmp_path):
     path = tmp_path / "raft-2x3-blind.yaml"
     path.write_text(yaml.safe_dump(scenario))
     metrics = run_swarm(path, tmp_path / "run", 19750)
+    assert metrics["shape"] == "raft-2x3" and metrics["ended_by"] == "converged"
     assert_converged(metrics)
+    _assert_plots(tmp_path / "run")
 
 
 def test_sandbar_raft_forms_beside_the_bar_without_touching_it(tmp_path):

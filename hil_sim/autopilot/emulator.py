@@ -24,9 +24,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ..truth import VehicleTruth
 from .params import ParamTable, default_params_path
-from .protocol import GPS_EPOCH_AT_BOOT_US, AutopilotCore
+from .protocol import AutopilotCore
 from .pty_port import PtyPort
 from .signing import EmulatorSigning
+from .telemetry import GPS_EPOCH_AT_BOOT_US
 
 _MAX_DATAGRAM = 65535
 

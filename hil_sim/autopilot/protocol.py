@@ -1,11 +1,12 @@
 """MAVLink side of the emulated autopilot: turns received messages into vehicle
-actions and replies, and produces telemetry. Pure: takes decoded pymavlink messages
-and sim time, returns pymavlink message objects (the shell packs and sends them).
+actions and replies, and says which telemetry is due (the messages themselves are
+built in telemetry.py). Pure: takes decoded pymavlink messages and sim time, returns
+pymavlink message objects (the shell packs and sends them).
 
 ArduPilot sources followed: libraries/GCS_MAVLink/GCS_Common.cpp (heartbeat,
 commands, params, streams, RC override, MANUAL_CONTROL, SET_MODE),
-Rover/GCS_Mavlink.cpp (base_mode, system_status, SET_POSITION_TARGET_LOCAL_NED,
-SET_ATTITUDE_TARGET, capabilities), Rover/defines.h (type-mask bits).
+Rover/GCS_Mavlink.cpp (SET_POSITION_TARGET_LOCAL_NED, SET_ATTITUDE_TARGET),
+Rover/defines.h (type-mask bits).
 """
 from __future__ import annotations
 
@@ -18,11 +19,10 @@ from onboard.link.message_checks import non_finite_field
 
 from ..truth import VehicleTruth
 from . import streams as S
-from .geo import ned_to_latlon
+from . import telemetry
 from .params import ParamTable, ParamType
 from .rc import manual_control_to_pwm
-from .vehicle import (FORCE_ARM_MAGIC, HAS_MANUAL_INPUT, IS_AUTOPILOT_MODE,
-                      ModeNumber, Vehicle)
+from .vehicle import FORCE_ARM_MAGIC, ModeNumber, Vehicle
 
 COMPANION_COMPID = 191
 AUTOPILOT_COMPID = 1
@@ -40,15 +40,6 @@ FRAME_LOCAL_NED = 1
 FRAME_LOCAL_OFFSET_NED = 7
 FRAME_BODY_NED = 8
 FRAME_BODY_OFFSET_NED = 9
-
-# emulated firmware identity: ArduRover 4.5.7, official release
-FW_MAJOR, FW_MINOR, FW_PATCH = 4, 5, 7
-FIRMWARE_VERSION_TYPE_OFFICIAL = 255
-# arbitrary but fixed UTC at boot for SYSTEM_TIME once GPS has a fix: 2025-01-01T00:00:00Z
-GPS_EPOCH_AT_BOOT_US = 1735689600 * 1_000_000
-
-MAG_FIELD_MGAUSS = (200.0, 0.0, 400.0)   # earth field in NED used for RAW_IMU mag (illustrative)
-
 
 def _text_bytes(text: str, length: int) -> bytes:
     return text.encode("ascii", "replace")[:length]
@@ -268,7 +259,7 @@ class AutopilotCore:
             self.home_lon_deg = msg.longitude * 1e-7
             self.home_alt_m = msg.altitude * 1e-3
             self.outbox.append(mav.MAVLink_gps_global_origin_message(
-                int(msg.latitude), int(msg.longitude), int(msg.altitude), self._time_usec()))
+                int(msg.latitude), int(msg.longitude), int(msg.altitude), telemetry.time_usec(self)))
 
     # --- commands
     def _on_command_long(self, msg) -> None:
@@ -328,17 +319,17 @@ class AutopilotCore:
                     return mav.MAV_RESULT_DENIED
                 self._send_param(index)
                 return mav.MAV_RESULT_ACCEPTED
-            out = self._build(msg_id) if msg_id in S.SENDABLE else None
+            out = telemetry.build(self, msg_id) if msg_id in S.SENDABLE else None
             if out is None:
                 return mav.MAV_RESULT_FAILED
             self.outbox.append(out)
             return mav.MAV_RESULT_ACCEPTED
         if command == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             if p[0] == 1.0:
-                self.outbox.append(self._autopilot_version())
+                self.outbox.append(telemetry.autopilot_version(self))
             return mav.MAV_RESULT_ACCEPTED
         if command == mav.MAV_CMD_GET_HOME_POSITION:
-            home = self._home_position()
+            home = telemetry.home_position(self)
             if home is None:
                 return mav.MAV_RESULT_FAILED
             self.outbox.append(home)
@@ -423,10 +414,10 @@ class AutopilotCore:
         v.texts.clear()
         if v.mode_changed:
             v.mode_changed = False
-            self.outbox.append(self._heartbeat())   # set_mode sends a heartbeat at once
+            self.outbox.append(telemetry.heartbeat(self))   # set_mode sends a heartbeat at once
         if v.home_set and not self.home_sent:
             self.home_sent = True
-            home = self._home_position()
+            home = telemetry.home_position(self)
             if home is not None:
                 self.outbox.append(home)
 
@@ -443,7 +434,7 @@ class AutopilotCore:
             self.vehicle.sample_estimate(truth, now_s)
         out = self.take_outbox()
         for msg_id in self.streams.due(now_s):
-            m = self._build(msg_id)
+            m = telemetry.build(self, msg_id)
             if m is not None:
                 out.append(m)
         for _ in range(min(max_params, len(self.param_queue))):
@@ -451,187 +442,6 @@ class AutopilotCore:
             self._send_param(index)
         out.extend(self.take_outbox())
         return out
-
-    # ================================================================ telemetry builders
-    def _time_boot_ms(self) -> int:
-        return int(round(self.now_s * 1000.0)) & 0xFFFFFFFF
-
-    def _time_usec(self) -> int:
-        return int(round(self.now_s * 1e6))
-
-    def _build(self, msg_id: int):
-        builders = {
-            S.HEARTBEAT: self._heartbeat,
-            S.SYS_STATUS: self._sys_status,
-            S.SYSTEM_TIME: self._system_time,
-            S.GPS_RAW_INT: self._gps_raw_int,
-            S.SCALED_IMU: self._scaled_imu,
-            S.RAW_IMU: self._raw_imu,
-            S.ATTITUDE: self._attitude,
-            S.LOCAL_POSITION_NED: self._local_position_ned,
-            S.GLOBAL_POSITION_INT: self._global_position_int,
-            S.SERVO_OUTPUT_RAW: self._servo_output_raw,
-            S.RC_CHANNELS: self._rc_channels,
-            S.VFR_HUD: self._vfr_hud,
-            S.AUTOPILOT_VERSION: self._autopilot_version,
-            S.HOME_POSITION: self._home_position,
-        }
-        return builders[msg_id]()
-
-    def base_mode(self) -> int:
-        v = self.vehicle
-        bm = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        if v.mode in HAS_MANUAL_INPUT or self.params.get_int("STICK_MIXING") > 0:
-            bm |= mav.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-        if v.mode in IS_AUTOPILOT_MODE:
-            bm |= mav.MAV_MODE_FLAG_GUIDED_ENABLED
-        if v.armed:
-            bm |= mav.MAV_MODE_FLAG_SAFETY_ARMED
-        return bm
-
-    def system_status(self) -> int:
-        v = self.vehicle
-        if v.failsafe.triggered != 0 or v.failsafe.ekf:
-            return mav.MAV_STATE_CRITICAL
-        if v.mode == ModeNumber.HOLD:
-            return mav.MAV_STATE_STANDBY
-        return mav.MAV_STATE_ACTIVE
-
-    def _heartbeat(self):
-        mav_type = mav.MAV_TYPE_SURFACE_BOAT if self.vehicle.is_boat() else mav.MAV_TYPE_GROUND_ROVER
-        return mav.MAVLink_heartbeat_message(mav_type, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                             self.base_mode(), int(self.vehicle.mode),
-                                             self.system_status(), 3)
-
-    def _est(self):
-        return self.vehicle.est
-
-    def _sys_status(self):
-        v = self.vehicle
-        e = self._est()
-        gyro, acc, mag, gps = 1, 2, 4, 32
-        rate_ctl, att, yawpos = 0x400, 0x800, 0x1000
-        motors, ahrs, prearm = 0x8000, 0x200000, 0x10000000
-        present = gyro | acc | mag | rate_ctl | att | yawpos | motors | ahrs | prearm
-        if v.sensors.gps_enabled(self.params):
-            present |= gps
-        enabled = present
-        health = gyro | acc | mag | rate_ctl | att | yawpos | motors
-        if e is not None and e.gps_fix is not None:
-            health |= gps
-        if not v.failsafe.ekf:
-            health |= ahrs
-        return mav.MAVLink_sys_status_message(present, enabled, health, 0, 65535, -1, -1,
-                                              0, 0, 0, 0, 0, 0)
-
-    def _system_time(self):
-        have_time = self.vehicle.utc_known   # UTC comes from the GPS
-        unix_us = GPS_EPOCH_AT_BOOT_US + self._time_usec() if have_time else 0
-        return mav.MAVLink_system_time_message(unix_us, self._time_boot_ms())
-
-    def _latlon_e7(self, north_m: float, east_m: float) -> tuple[int, int]:
-        lat, lon = ned_to_latlon(self.home_lat_deg, self.home_lon_deg, north_m, east_m)
-        return int(round(lat * 1e7)), int(round(lon * 1e7))
-
-    def _gps_raw_int(self):
-        e = self._est()
-        fix = e.gps_fix if e is not None else None
-        if fix is None:
-            return mav.MAVLink_gps_raw_int_message(self._time_usec(), mav.GPS_FIX_TYPE_NO_GPS, 0, 0, 0,
-                                                   65535, 65535, 0, 65535, 0, 0, 0, 0, 0, 0, 0)
-        lat, lon = self._latlon_e7(fix.north_m, fix.east_m)
-        speed = math.hypot(fix.vel_north_mps, fix.vel_east_mps)
-        cog_deg = math.degrees(math.atan2(fix.vel_east_mps, fix.vel_north_mps)) % 360.0
-        alt_mm = int(round(self.home_alt_m * 1000))
-        sd = max(self.params.get("SIM_GPS_NOISE"), 0.0)
-        return mav.MAVLink_gps_raw_int_message(
-            int(round(fix.time_s * 1e6)), mav.GPS_FIX_TYPE_3D_FIX, lat, lon, alt_mm, 121, 200,
-            int(round(speed * 100)), int(round(cog_deg * 100)) % 36000,
-            self.params.get_int("SIM_GPS_NUMSATS"), alt_mm, int(max(sd, 0.3) * 1000),
-            int(max(sd, 0.3) * 1500), int(max(self.params.get("EMU_GPS_VNOISE"), 0.1) * 1000), 0, 0)
-
-    def _imu_values(self):
-        e = self._est()
-        if e is None:
-            return (0, 0, 0, 0, 0, 0, 0, 0, 0)
-        g = 9.80665
-        ax, ay, az = (int(round(a * 1000.0 / g)) for a in e.accel_mps2)
-        gx, gy, gz = (int(round(w * 1000.0)) for w in e.gyro_radps)
-        # earth field rotated into the body by the heading (roll, pitch zero)
-        c, s = math.cos(e.yaw_rad), math.sin(e.yaw_rad)
-        fn, fe, fd = MAG_FIELD_MGAUSS
-        mx, my = fn * c + fe * s, -fn * s + fe * c
-        return (ax, ay, az, gx, gy, gz, int(round(mx)), int(round(my)), int(round(fd)))
-
-    def _raw_imu(self):
-        return mav.MAVLink_raw_imu_message(self._time_usec(), *self._imu_values(), 0, 4500)
-
-    def _scaled_imu(self):
-        return mav.MAVLink_scaled_imu_message(self._time_boot_ms(), *self._imu_values(), 4500)
-
-    def _attitude(self):
-        e = self._est()
-        if e is None:
-            return mav.MAVLink_attitude_message(self._time_boot_ms(), 0, 0, 0, 0, 0, 0)
-        return mav.MAVLink_attitude_message(self._time_boot_ms(), 0.0, 0.0, e.yaw_rad,
-                                            e.gyro_radps[0], e.gyro_radps[1], e.gyro_radps[2])
-
-    def _local_position_ned(self):
-        e = self._est()
-        if e is None or not e.has_position or not (self.vehicle.origin_set or e.position_from_extnav):
-            return None   # ArduPilot skips LOCAL_POSITION_NED without a relative position
-        return mav.MAVLink_local_position_ned_message(self._time_boot_ms(), e.north_m, e.east_m, 0.0,
-                                                      e.vel_north_mps, e.vel_east_mps, 0.0)
-
-    def _global_position_int(self):
-        e = self._est()
-        hdg = 65535
-        if e is not None:
-            hdg = int(round(math.degrees(e.yaw_rad) * 100)) % 36000
-        if e is None or not e.has_position or not self.vehicle.origin_set:
-            # no location: ArduPilot still sends the message with an unset position
-            return mav.MAVLink_global_position_int_message(self._time_boot_ms(), 0, 0, 0, 0, 0, 0, 0, hdg)
-        lat, lon = self._latlon_e7(e.north_m, e.east_m)
-        return mav.MAVLink_global_position_int_message(
-            self._time_boot_ms(), lat, lon, int(round(self.home_alt_m * 1000)), 0,
-            int(round(e.vel_north_mps * 100)), int(round(e.vel_east_mps * 100)), 0, hdg)
-
-    def _servo_output_raw(self):
-        pwm = self.vehicle.last_pwm
-        return mav.MAVLink_servo_output_raw_message(self._time_usec() & 0xFFFFFFFF, 0, *pwm[:16])
-
-    def _rc_channels(self):
-        r = self.vehicle.rc.radio_in
-        vals = list(r[:16]) + [0, 0]
-        return mav.MAVLink_rc_channels_message(self._time_boot_ms(), 0, *vals, 255)
-
-    def _vfr_hud(self):
-        e = self._est()
-        gs = e.ground_speed() if e is not None else 0.0
-        hdg = int(round(math.degrees(e.yaw_rad))) % 360 if e is not None else 0
-        # VFR_HUD.throttle is unsigned: report the magnitude of a reverse throttle
-        return mav.MAVLink_vfr_hud_message(gs, gs, hdg, int(round(abs(self.vehicle.motors.throttle))),
-                                           self.home_alt_m, 0.0)
-
-    def _autopilot_version(self):
-        caps = (mav.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-                | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                | mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                | mav.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
-                | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_COMPASS_CALIBRATION)
-        version = (FW_MAJOR << 24) | (FW_MINOR << 16) | (FW_PATCH << 8) | FIRMWARE_VERSION_TYPE_OFFICIAL
-        return mav.MAVLink_autopilot_version_message(caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
-                                                     0, 0, self.sysid)
-
-    def _home_position(self):
-        if not self.vehicle.home_set:
-            return None
-        lat = int(round(self.home_lat_deg * 1e7))
-        lon = int(round(self.home_lon_deg * 1e7))
-        return mav.MAVLink_home_position_message(lat, lon, int(round(self.home_alt_m * 1000)),
-                                                 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
-                                                 self._time_usec())
 
     # convenience for tests and logs
     def param_type(self, name: str) -> ParamType:

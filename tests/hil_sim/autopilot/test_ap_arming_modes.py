@@ -2,6 +2,7 @@
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ap_helpers import Runner, make_core
+from hil_sim.autopilot.telemetry import heartbeat
 from hil_sim.autopilot.vehicle import ModeNumber
 
 ACCEPTED, DENIED, FAILED, UNSUPPORTED = (mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED,
@@ -114,7 +115,7 @@ def test_command_for_other_system_gets_no_ack():
 
 def test_heartbeat_fields():
     r = fresh()
-    hb = r.core._heartbeat()
+    hb = heartbeat(r.core)
     assert hb.type == mav.MAV_TYPE_SURFACE_BOAT
     assert hb.autopilot == mav.MAV_AUTOPILOT_ARDUPILOTMEGA
     assert hb.custom_mode == 0
@@ -124,18 +125,18 @@ def test_heartbeat_fields():
     assert hb.system_status == mav.MAV_STATE_ACTIVE
     r.arm()
     r.set_mode(15)
-    hb = r.core._heartbeat()
+    hb = heartbeat(r.core)
     assert hb.custom_mode == 15
     assert hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
     assert hb.base_mode & mav.MAV_MODE_FLAG_GUIDED_ENABLED
     assert not hb.base_mode & mav.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
     r.set_mode(4)
-    assert r.core._heartbeat().system_status == mav.MAV_STATE_STANDBY
+    assert heartbeat(r.core).system_status == mav.MAV_STATE_STANDBY
 
 
 def test_frame_class_rover_reports_ground_rover():
     r = fresh(FRAME_CLASS=1)
-    assert r.core._heartbeat().type == mav.MAV_TYPE_GROUND_ROVER
+    assert heartbeat(r.core).type == mav.MAV_TYPE_GROUND_ROVER
 
 
 def test_non_skid_output_config_refused_by_emulator():

@@ -3,6 +3,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ap_helpers import Runner, make_core, rc_override, spt_velocity
+from hil_sim.autopilot.telemetry import heartbeat
 from hil_sim.autopilot.vehicle import FAILSAFE_EVENT_THROTTLE, ModeNumber
 
 
@@ -115,7 +116,7 @@ def test_no_rc_and_fs_thr_enable_triggers_at_boot():
     r = Runner(make_core(FS_THR_ENABLE=1, SIM_RC_FAIL=1))
     r.run(2.0)
     assert r.core.vehicle.mode == ModeNumber.HOLD
-    assert r.core._heartbeat().system_status == mav.MAV_STATE_CRITICAL
+    assert heartbeat(r.core).system_status == mav.MAV_STATE_CRITICAL
 
 
 def test_a_receiver_at_rest_keeps_guided_out_of_the_radio_failsafe():

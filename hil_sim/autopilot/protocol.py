@@ -20,9 +20,11 @@ from onboard.link.message_checks import non_finite_field
 from ..truth import VehicleTruth
 from . import streams as S
 from . import telemetry
+from .extnav_intake import handle_vision_position_estimate, set_origin
+from .mode_numbers import ModeNumber
 from .params import ParamTable, ParamType
 from .rc import manual_control_to_pwm
-from .vehicle import FORCE_ARM_MAGIC, ModeNumber, Vehicle
+from .vehicle import FORCE_ARM_MAGIC, Vehicle
 
 COMPANION_COMPID = 191
 AUTOPILOT_COMPID = 1
@@ -247,14 +249,14 @@ class AutopilotCore:
 
     # --- ExternalNav and the EKF origin
     def _on_vision_position_estimate(self, msg) -> None:
-        self.vehicle.handle_vision_position_estimate(int(msg.usec), float(msg.x), float(msg.y),
-                                                     list(msg.covariance), self.now_s)
+        handle_vision_position_estimate(self.vehicle, int(msg.usec), float(msg.x), float(msg.y),
+                                        list(msg.covariance), self.now_s)
 
     def _on_set_gps_global_origin(self, msg) -> None:
         # GCS_MAVLINK::handle_set_gps_global_origin: a bad location is dropped silently
         if not (abs(msg.latitude) <= 900_000_000 and abs(msg.longitude) <= 1_800_000_000):
             return
-        if self.vehicle.set_origin():
+        if set_origin(self.vehicle):
             self.home_lat_deg = msg.latitude * 1e-7
             self.home_lon_deg = msg.longitude * 1e-7
             self.home_alt_m = msg.altitude * 1e-3

@@ -17,7 +17,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from . import streams as S
 from .geo import ned_to_latlon
-from .vehicle import HAS_MANUAL_INPUT, IS_AUTOPILOT_MODE, ModeNumber
+from .mode_numbers import HAS_MANUAL_INPUT, IS_AUTOPILOT_MODE, ModeNumber
 
 if TYPE_CHECKING:
     from .protocol import AutopilotCore

@@ -1,15 +1,14 @@
-"""The emulated Rover vehicle: modes, arming, failsafes, guided targets and the
-per-loop update that ends in servo PWM. Pure: no sockets, no clocks; time comes in
-as now_s (sim seconds since boot).
+"""The emulated Rover vehicle: modes, arming, guided targets and the per-loop update
+that ends in servo PWM; its failsafes are in failsafes.py, its ExternalNav intake
+and EKF origin in extnav_intake.py. Pure: no sockets, no clocks; time comes in as
+now_s (sim seconds since boot).
 
 ArduPilot sources followed (paths in the ArduPilot repository):
   Rover/system.cpp (set_mode), Rover/mode.cpp (Mode::enter, get_pilot_input,
   get_pilot_desired_steering_and_throttle, calc_throttle, stop_vehicle,
   calc_speed_nudge, calc_steering_to_heading), Rover/mode_manual.cpp,
   Rover/mode_hold.cpp, Rover/mode_guided.cpp, Rover/mode_loiter.cpp,
-  Rover/mode_rtl.cpp, Rover/radio.cpp (read_radio, radio_failsafe_check),
-  Rover/Rover.cpp (gcs_failsafe_check), Rover/failsafe.cpp (failsafe_trigger),
-  Rover/ekf_check.cpp, Rover/AP_Arming.cpp, libraries/AP_Arming/AP_Arming.cpp.
+  Rover/mode_rtl.cpp, Rover/AP_Arming.cpp, libraries/AP_Arming/AP_Arming.cpp.
 Simplifications are listed in docs/autopilot-emulator.md.
 """
 from __future__ import annotations
@@ -21,20 +20,17 @@ from enum import IntEnum
 from onboard.angles import wrap_pi
 
 from ..truth import VehicleTruth
+from . import failsafes
 from .control import AttitudeControl
 from .external_nav import ExternalNav, extnav_selected
+from .extnav_intake import flush_extnav_texts
+from .failsafes import FAILSAFE_EVENT_THROTTLE, Failsafe
 from .mixer import Motors, motors_pre_arm_message
+from .mode_numbers import EMULATED_MODES, REQUIRES_POSITION, ModeNumber
 from .params import ParamTable
 from .rc import RcInput
 from .sensors import Estimate, Sensors
-
-# MAV_SEVERITY
-SEV_CRITICAL = 2
-SEV_WARNING = 4
-SEV_INFO = 6
-
-FAILSAFE_EVENT_THROTTLE = 1 << 0
-FAILSAFE_EVENT_GCS = 1 << 1
+from .status_text import SEV_CRITICAL, SEV_INFO, SEV_WARNING, StatusText
 
 # A GUIDED heading/turn-rate target not renewed for this long is dropped (Rover's
 # mode_guided.cpp has it as a constant, 3000 ms; no parameter changes it)
@@ -53,36 +49,6 @@ RC_CALIB_MIN_LIMIT_PWM = 1300
 RC_CALIB_MAX_LIMIT_PWM = 1700
 
 
-class ModeNumber(IntEnum):
-    """Rover/mode.h Mode::Number."""
-    MANUAL = 0
-    ACRO = 1
-    STEERING = 3
-    HOLD = 4
-    LOITER = 5
-    FOLLOW = 6
-    SIMPLE = 7
-    DOCK = 8
-    CIRCLE = 9
-    AUTO = 10
-    RTL = 11
-    SMART_RTL = 12
-    GUIDED = 15
-    INITIALISING = 16
-
-
-EMULATED_MODES = {ModeNumber.MANUAL, ModeNumber.HOLD, ModeNumber.LOITER,
-                  ModeNumber.RTL, ModeNumber.GUIDED}
-# modes that exist in Rover but are not emulated
-ROVER_ONLY_MODES = {ModeNumber.ACRO, ModeNumber.STEERING, ModeNumber.FOLLOW, ModeNumber.SIMPLE,
-                    ModeNumber.DOCK, ModeNumber.CIRCLE, ModeNumber.AUTO, ModeNumber.SMART_RTL,
-                    ModeNumber.INITIALISING}
-
-REQUIRES_POSITION = {ModeNumber.LOITER, ModeNumber.RTL, ModeNumber.GUIDED}
-HAS_MANUAL_INPUT = {ModeNumber.MANUAL}
-IS_AUTOPILOT_MODE = {ModeNumber.LOITER, ModeNumber.RTL, ModeNumber.GUIDED}
-
-
 class GuidedSub(IntEnum):
     WP = 0
     HEADING_AND_SPEED = 1
@@ -90,27 +56,6 @@ class GuidedSub(IntEnum):
     LOITER = 3
     STEERING_AND_THROTTLE = 4
     STOP = 5
-
-
-class FailsafeAction(IntEnum):
-    NONE = 0
-    RTL = 1
-    HOLD = 2
-    SMARTRTL = 3
-    SMARTRTL_HOLD = 4
-    TERMINATE = 5
-    LOITER_HOLD = 6
-
-
-@dataclass
-class Failsafe:
-    bits: int = 0
-    triggered: int = 0
-    start_time_s: float = 0.0
-    last_valid_rc_s: float = 0.0
-    ekf: bool = False
-    ekf_bad_count: int = 0
-    ekf_last_check_s: float = -1.0
 
 
 @dataclass
@@ -140,12 +85,6 @@ class Nav:
     dest_north_m: float = 0.0
     dest_east_m: float = 0.0
     reached: bool = False
-
-
-@dataclass(frozen=True)
-class StatusText:
-    severity: int
-    text: str
 
 
 @dataclass
@@ -208,7 +147,7 @@ class Vehicle:
         est = self.sensors.update(truth, now_s, self.params)
         if extnav_selected(self.params):
             self.external_nav.update(now_s)
-            self._flush_extnav_texts()
+            flush_extnav_texts(self)
             pos = self.external_nav.position(now_s, truth.vel_north_mps, truth.vel_east_mps)
             if pos is None:
                 est = replace(est, north_m=None, east_m=None, vel_north_mps=None, vel_east_mps=None)
@@ -216,23 +155,6 @@ class Vehicle:
                 est = replace(est, north_m=pos[0], east_m=pos[1], vel_north_mps=truth.vel_north_mps,
                               vel_east_mps=truth.vel_east_mps, position_from_extnav=True)
         self.est = est
-
-    def handle_vision_position_estimate(self, usec: int, x: float, y: float, covariance, now_s: float) -> None:
-        self.external_nav.handle_vision_position_estimate(usec, x, y, covariance, now_s, self.params)
-        self._flush_extnav_texts()
-
-    def _flush_extnav_texts(self) -> None:
-        for text in self.external_nav.texts:
-            self.send_text(SEV_INFO, text)
-        self.external_nav.texts.clear()
-
-    def set_origin(self) -> bool:
-        """SET_GPS_GLOBAL_ORIGIN (GCS_MAVLINK::set_ekf_origin): only while none is set."""
-        if self.origin_set:
-            return False
-        self.origin_set = True
-        self.home_set = True
-        return True
 
     def speed_default(self, rtl: bool = False) -> float:
         """Mode::get_speed_default(): RTL_SPEED (RTL only) else WP_SPEED."""
@@ -399,104 +321,12 @@ class Vehicle:
             # EKF origin and home at the configured home point (see docs)
             self.origin_set = True
             self.home_set = True
-        self._read_radio()
-        self._gcs_failsafe_check()
-        self._ekf_check()
+        failsafes.read_radio(self)
+        failsafes.gcs_failsafe_check(self)
+        failsafes.ekf_check(self)
         self._update_mode()
         self.last_pwm = self.motors.output(self.armed, dt_s, self.params)
         return list(self.last_pwm)
-
-    # --- radio / failsafes
-    def _read_radio(self) -> None:
-        if self.rc.read_input(self.now_s, self.params):
-            self.failsafe.last_valid_rc_s = self.now_s
-        self._radio_failsafe_check(self.rc.radio_in[self.params.get_int("RCMAP_THROTTLE") - 1])
-
-    def _radio_failsafe_check(self, pwm: int) -> None:
-        if not self.params.get_int("FS_THR_ENABLE"):
-            return
-        failed = pwm < self.params.get_int("FS_THR_VALUE")
-        if self.now_s - self.failsafe.last_valid_rc_s > 0.5:
-            failed = True
-        self._failsafe_trigger(FAILSAFE_EVENT_THROTTLE, "Radio", failed)
-
-    def _gcs_failsafe_check(self) -> None:
-        if not self.params.get_int("FS_GCS_ENABLE"):
-            return
-        if self.gcs_last_seen_s is None:
-            return   # never seen the GCS: never failsafe for not seeing it
-        timeout_s = max(0.0, self.params.get("FS_GCS_TIMEOUT"))
-        self._failsafe_trigger(FAILSAFE_EVENT_GCS, "GCS",
-                               (self.now_s - self.gcs_last_seen_s) >= timeout_s)
-
-    def _failsafe_trigger(self, ftype: int, name: str, on: bool) -> None:
-        fs = self.failsafe
-        old_bits = fs.bits
-        fs.bits = (fs.bits | ftype) if on else (fs.bits & ~ftype)
-        if old_bits == 0 and fs.bits != 0:
-            fs.start_time_s = self.now_s
-        if fs.triggered != 0 and fs.bits == 0:
-            self.send_text(SEV_INFO, f"{name} Failsafe Cleared")
-        fs.triggered &= fs.bits
-        active_in_hold = bool(self.params.get_int("FS_OPTIONS") & 1)
-        if (fs.triggered == 0 and fs.bits != 0
-                and (self.now_s - fs.start_time_s) > self.params.get("FS_TIMEOUT")
-                and self.mode != ModeNumber.RTL
-                and (self.mode != ModeNumber.HOLD or active_in_hold)):
-            fs.triggered = fs.bits
-            self.send_text(SEV_WARNING, f"{name} Failsafe")
-            self.rc.clear_overrides()
-            self._do_failsafe_action(self.params.get_int("FS_ACTION"))
-
-    def _do_failsafe_action(self, action: int) -> None:
-        if action == FailsafeAction.NONE:
-            return
-        if action == FailsafeAction.TERMINATE:
-            self.disarm()
-            return
-        if action == FailsafeAction.LOITER_HOLD:
-            if not self.set_mode(ModeNumber.LOITER, "FAILSAFE"):
-                self.set_mode(ModeNumber.HOLD, "FAILSAFE")
-            return
-        if action in (FailsafeAction.SMARTRTL, FailsafeAction.SMARTRTL_HOLD):
-            # SmartRTL is not emulated: its enter fails and ArduPilot falls through
-            if action == FailsafeAction.SMARTRTL_HOLD:
-                self.set_mode(ModeNumber.HOLD, "FAILSAFE")
-                return
-            action = FailsafeAction.RTL
-        if action == FailsafeAction.RTL:
-            if self.set_mode(ModeNumber.RTL, "FAILSAFE"):
-                return
-        self.set_mode(ModeNumber.HOLD, "FAILSAFE")
-
-    def _ekf_check(self) -> None:
-        """Rover/ekf_check.cpp at 10 Hz: 10 bad checks in a row -> EKF failsafe.
-        'Bad' is modelled as: origin set but no GPS position any more."""
-        fs = self.failsafe
-        if fs.ekf_last_check_s >= 0 and self.now_s - fs.ekf_last_check_s < 0.1 - 1e-9:
-            return
-        fs.ekf_last_check_s = self.now_s
-        if not self.origin_set:
-            return
-        if not self.armed or self.params.get("FS_EKF_THRESH") <= 0:
-            fs.ekf_bad_count = 0
-            if fs.ekf:
-                fs.ekf = False
-                self.send_text(SEV_CRITICAL, "EKF failsafe cleared")
-            return
-        bad = self.est is None or not self.est.has_position
-        if bad:
-            fs.ekf_bad_count = min(fs.ekf_bad_count + 1, 10)
-            if fs.ekf_bad_count >= 10 and not fs.ekf:
-                fs.ekf = True
-                self.send_text(SEV_CRITICAL, "EKF failsafe!")
-                if self.mode in REQUIRES_POSITION and self.params.get_int("FS_EKF_ACTION") == 1:
-                    self.set_mode(ModeNumber.HOLD, "EKF_FAILSAFE")
-        else:
-            fs.ekf_bad_count = max(fs.ekf_bad_count - 1, 0)
-            if fs.ekf_bad_count == 0 and fs.ekf:
-                fs.ekf = False
-                self.send_text(SEV_CRITICAL, "EKF failsafe cleared")
 
     # --- pilot input
     def pilot_input(self) -> tuple[float, float]:

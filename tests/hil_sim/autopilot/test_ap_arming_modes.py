@@ -3,7 +3,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ap_helpers import Runner, make_core
 from hil_sim.autopilot.telemetry import heartbeat
-from hil_sim.autopilot.vehicle import ModeNumber
+from hil_sim.autopilot.mode_numbers import ModeNumber
 
 ACCEPTED, DENIED, FAILED, UNSUPPORTED = (mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED,
                                          mav.MAV_RESULT_FAILED, mav.MAV_RESULT_UNSUPPORTED)

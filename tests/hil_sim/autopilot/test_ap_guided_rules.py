@@ -6,7 +6,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ap_helpers import (TYPE_MASK_VELOCITY, TYPE_MASK_VELOCITY_VZ, TYPE_MASK_YAW, TYPE_MASK_YAW_RATE,
                         Runner, make_core, spt_velocity, still_truth)
-from hil_sim.autopilot.vehicle import GuidedSub, ModeNumber
+from hil_sim.autopilot.mode_numbers import ModeNumber
+from hil_sim.autopilot.vehicle import GuidedSub
 
 
 def guided_armed(**params) -> Runner:

@@ -3,8 +3,9 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ap_helpers import Runner, make_core, rc_override, spt_velocity
+from hil_sim.autopilot.failsafes import FAILSAFE_EVENT_THROTTLE
+from hil_sim.autopilot.mode_numbers import ModeNumber
 from hil_sim.autopilot.telemetry import heartbeat
-from hil_sim.autopilot.vehicle import FAILSAFE_EVENT_THROTTLE, ModeNumber
 
 
 def manual_armed(**params) -> Runner:

@@ -33,6 +33,24 @@ def fuzz_runs(config, long_run: bool) -> int:
     return frames
 
 
+def fuzz_tests(fuzz):
+    """The default fuzz test and its slow variant (at least 10 million frames) for
+    `fuzz(tmp_path, frames)`, the one place both take their frame counts and time
+    limits: `test_x, test_x_long = fuzz_tests(fuzz_the_x)`."""
+    import pytest
+
+    @pytest.mark.timeout(300)
+    def default(tmp_path, pytestconfig):
+        fuzz(tmp_path, fuzz_runs(pytestconfig, long_run=False))
+
+    @pytest.mark.slow
+    @pytest.mark.timeout(3 * 3600)
+    def long(tmp_path, pytestconfig):
+        fuzz(tmp_path, fuzz_runs(pytestconfig, long_run=True))
+
+    return default, long
+
+
 def udp_receive_drops() -> int:
     """UDP datagrams the kernel dropped for a full receive buffer, in this namespace."""
     lines = [line.split() for line in open("/proc/net/snmp") if line.startswith("Udp:")]

@@ -10,12 +10,11 @@ import random
 import socket
 import time
 
-import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from boat_harness import PYTHON, Proc
-from fuzz_udp import Pacer, drain, fuzz_runs, udp_receive_drops
+from fuzz_udp import Pacer, drain, fuzz_tests, udp_receive_drops
 from hil_sim.run_log import read_run_log
 from mavlink_fuzz import FrameMaker
 from rf_harness import free_port_block
@@ -97,12 +96,4 @@ def fuzz_the_emulator(tmp_path, frames: int):
     return fuzz_s, sent
 
 
-@pytest.mark.timeout(300)
-def test_emulator_survives_fuzz(tmp_path, pytestconfig):
-    fuzz_the_emulator(tmp_path, fuzz_runs(pytestconfig, long_run=False))
-
-
-@pytest.mark.slow
-@pytest.mark.timeout(3 * 3600)
-def test_emulator_survives_ten_million_frames(tmp_path, pytestconfig):
-    fuzz_the_emulator(tmp_path, fuzz_runs(pytestconfig, long_run=True))
+test_emulator_survives_fuzz, test_emulator_survives_ten_million_frames = fuzz_tests(fuzz_the_emulator)

@@ -16,11 +16,10 @@ import socket
 import threading
 import time
 
-import pytest
 import yaml
 
 from boat_harness import REPO, read_log, start_boat, start_sim, write_config
-from fuzz_udp import fuzz_runs, udp_receive_drops
+from fuzz_udp import fuzz_tests, udp_receive_drops
 from hil_sim.run_log import read_run_log
 from mavlink_fuzz import FrameMaker
 from rf_harness import free_port_block
@@ -151,12 +150,4 @@ def fuzz_the_boat(tmp_path, frames: int):
     return len(during)
 
 
-@pytest.mark.timeout(300)
-def test_boat_survives_fuzz(tmp_path, pytestconfig):
-    fuzz_the_boat(tmp_path, fuzz_runs(pytestconfig, long_run=False))
-
-
-@pytest.mark.slow
-@pytest.mark.timeout(3 * 3600)
-def test_boat_survives_ten_million_frames(tmp_path, pytestconfig):
-    fuzz_the_boat(tmp_path, fuzz_runs(pytestconfig, long_run=True))
+test_boat_survives_fuzz, test_boat_survives_ten_million_frames = fuzz_tests(fuzz_the_boat)

@@ -93,7 +93,9 @@ def _run(tmp: Path, scenario_file: Path, duration_s: float, guided_at_s: float):
 
 
 def test_the_autopilot_positions_itself_from_the_boat_and_accepts_guided(tmp_path):
-    gcs, truth, log, boat = _run(tmp_path, DATA / "dock-short-extnav.yaml", 32, 30)
+    # the first cube fix comes at once (the aft camera sees the cube): ten seconds of
+    # approach give the position a hundred poses to follow before GUIDED is asked for
+    gcs, truth, log, boat = _run(tmp_path, DATA / "dock-short-extnav.yaml", 12, 10)
     assert log[0].get("external_nav") is True
     ticks = [r for r in log if r["type"] == "tick"]
     first_fix_s = min(t["t_s"] for t in ticks if t["est_north_m"] is not None)

@@ -1,10 +1,10 @@
 """The swarm end to end: boat processes that see their neighbours only as
 body-frame positions (sensor fidelity) form the paper's shapes in wind and
 current, over real UDP/TCP, with no GPS use, no common heading and no messages
-between boats."""
+between boats, and with a boat killed and restarted mid-formation."""
 import pytest
 import yaml
-from swarm_runs import assert_converged, run_swarm
+from swarm_runs import assert_converged, killed_runs, run_swarm
 
 from hil_sim.scenario import resolve_scenario_path
 
@@ -22,26 +22,49 @@ def test_x_forms_from_random_starts(tmp_path):
     _assert_plots(tmp_path)
 
 
-def test_no_gps_rotated_compasses_and_a_shifted_world_change_nothing(tmp_path):
-    """The controller never reads a world position or another boat's state:
-    the same swarm converges with GPS off on every boat, every boat's heading
-    reference rotated by its own random angle, and the world frame moved."""
+@pytest.fixture(scope="module")
+def blind_raft(tmp_path_factory):
+    """raft-2x3 with GPS off on every boat, every boat's heading reference rotated by
+    its own random angle and the world frame moved; boat 3 is killed at 25 s and
+    started again (`--kill-boat`). One run serves the two tests below."""
     scenario = yaml.safe_load(resolve_scenario_path("raft-2x3").read_text())
     scenario["fleet"]["gps"] = False
     scenario["fleet"]["compass_offsets"] = "random"
     scenario["world_offset_ned_m"] = [5210.0, -3870.0]
-    path = tmp_path / "raft-2x3-blind.yaml"
+    tmp = tmp_path_factory.mktemp("blind-raft")
+    path = tmp / "raft-2x3-blind.yaml"
     path.write_text(yaml.safe_dump(scenario))
-    metrics = run_swarm(path, tmp_path / "run", 19750)
+    out = tmp / "run"
+    return out, run_swarm(path, out, 19750, "--kill-boat", "3:25")
+
+
+@pytest.mark.timeout(900)
+def test_no_gps_rotated_compasses_and_a_shifted_world_change_nothing(blind_raft):
+    """The controller never reads a world position or another boat's state:
+    the same swarm converges with GPS off on every boat, every boat's heading
+    reference rotated by its own random angle, and the world frame moved."""
+    out, metrics = blind_raft
     assert metrics["shape"] == "raft-2x3" and metrics["ended_by"] == "converged"
     assert_converged(metrics)
-    _assert_plots(tmp_path / "run")
+    _assert_plots(out)
+
+
+@pytest.mark.timeout(900)
+def test_a_formation_boat_killed_mid_formation_finds_its_place_and_the_raft_converges(blind_raft):
+    """Boat 3, killed at 25 s and started again at once, finds its place from what
+    it sees (it has nothing else), and its log keeps all but the last second."""
+    out, metrics = blind_raft
+    assert metrics["converged"] is True and metrics["e_f_final_m"] < 0.1, metrics
+    assert metrics["collisions"] == 0
+    before, after, _ = killed_runs(out, 3, metrics)
+    assert any(r["type"] == "tick" and r["in_control"] for r in after)
+    assert metrics["boats_killed"][0]["at_sim_s"] >= 25.0
 
 
 def test_sandbar_raft_forms_beside_the_bar_without_touching_it(tmp_path):
     """Seed 10: all six boats' straight paths to where they gather cross the sandbar;
     the raft forms beside it and no hull touches the bar, the rock or another hull."""
-    metrics = run_swarm("sandbar", tmp_path, 19850, "--seed", "10")
+    metrics = run_swarm("sandbar", tmp_path, 19850, "--seed", "10", "--no-plots")   # plots: the runs above
     assert metrics["scenario"] == "sandbar" and metrics["ended_by"] == "converged"
     assert_converged(metrics)
     assert metrics["obstacle_contacts"] == 0

@@ -3,7 +3,10 @@ through a separately started `dask scheduler` and `dask worker` (real processes
 on loopback), resume after Ctrl-C, and a run killed at its time limit.
 
 The campaign is tests/data/campaigns/small.yaml: two groups of two seeds, five
-seconds of sim time per run (about half a minute for the four runs).
+seconds of sim time per run (about half a minute for the four runs). The separate
+scheduler and the Ctrl-C run its first seed of each group (a failing formation
+run that keeps its folder, a passing line run that drops it): the same kinds of
+run in half the time.
 """
 from __future__ import annotations
 
@@ -17,6 +20,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 pytest.importorskip("distributed", reason="needs the [campaign] extra")
 
@@ -43,6 +47,21 @@ def processes_under(folder: Path) -> list[str]:
         if str(folder) in cmdline and "pytest" not in cmdline:
             found.append(cmdline)
     return found
+
+
+def first_seeds(spec_path: Path, out: Path) -> Path:
+    """The campaign of spec_path with only the first seed of each group, written to out."""
+    data = yaml.safe_load(spec_path.read_text())
+    for group in data["groups"]:
+        seeds = group["seeds"]
+        group["seeds"] = [seeds[0] if isinstance(seeds, list) else int(str(seeds).split("-")[0])]
+        if group["scenario"].endswith(".yaml"):
+            group["scenario"] = str((spec_path.parent / group["scenario"]).resolve())
+    out.write_text(yaml.safe_dump(data))
+    return out
+
+
+FIRST_IDS = ["triangle/seed-1", "line/seed-1"]
 
 
 def comparable(rows: list[dict]) -> list[dict]:
@@ -99,7 +118,8 @@ def test_the_same_runs_through_a_separate_scheduler_and_worker(local_campaign, t
             client.wait_for_workers(1, timeout=60)
         out = tmp_path / "external"
         out.mkdir()
-        run_campaign(load_campaign(SMALL), out, scheduler=f"tcp://127.0.0.1:{port}", port_base=31000)
+        spec = load_campaign(first_seeds(SMALL, tmp_path / "first-seeds.yaml"))
+        run_campaign(spec, out, scheduler=f"tcp://127.0.0.1:{port}", port_base=31000)
     finally:
         for process in (worker, scheduler):
             process.send_signal(signal.SIGINT)
@@ -108,15 +128,17 @@ def test_the_same_runs_through_a_separate_scheduler_and_worker(local_campaign, t
                 process.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 process.kill()
-    local = read_runs_csv(local_campaign[0] / "runs.csv")
+    local = [r for r in read_runs_csv(local_campaign[0] / "runs.csv") if f"{r['group']}/seed-{r['seed']}" in FIRST_IDS]
     external = read_runs_csv(out / "runs.csv")
+    assert [f"{r['group']}/seed-{r['seed']}" for r in external] == FIRST_IDS
     assert comparable(external) == comparable(local)
     assert json.loads((out / "sessions.jsonl").read_text().splitlines()[0])["scheduler"].endswith(str(port))
 
 
 def test_ctrl_c_then_the_same_command_finishes_only_what_was_missing(tmp_path):
     out = tmp_path / "resumed"
-    command = [sys.executable, "-m", "onboard.cli", "campaign", str(SMALL), "--out", str(out),
+    spec_path = first_seeds(SMALL, tmp_path / "first-seeds.yaml")
+    command = [sys.executable, "-m", "onboard.cli", "campaign", str(spec_path), "--out", str(out),
                "--workers", "1", "--port-base", "32000", "--dashboard", ""]
     env = dict(os.environ, PYTHONPATH=str(REPO))
     # its own session, so the Ctrl-C below reaches the whole campaign as a terminal's would
@@ -131,21 +153,21 @@ def test_ctrl_c_then_the_same_command_finishes_only_what_was_missing(tmp_path):
     assert campaign.returncode == 130, output
     assert "the same command finishes the rest" in output
     done_first = set(read_rows(out))
-    assert 1 <= len(done_first) < 4
+    assert len(done_first) == 1
     deadline = time.monotonic() + 30
     while processes_under(out) and time.monotonic() < deadline:    # the guards end their runs
         time.sleep(0.2)
     assert processes_under(out) == []
 
     again = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
-    assert f"{4 - len(done_first)} of 4 runs to do ({len(done_first)} done before)" in again.stderr
+    assert "1 of 2 runs to do (1 done before)" in again.stderr
     sessions = [json.loads(line) for line in (out / "sessions.jsonl").read_text().splitlines()]
-    assert sessions[-1]["runs"] == 4 - len(done_first)
-    assert sorted(read_rows(out)) == sorted(RUN_IDS)
-    assert len(read_runs_csv(out / "runs.csv")) == 4
+    assert sessions[-1]["runs"] == 1
+    assert sorted(read_rows(out)) == sorted(FIRST_IDS)
+    assert len(read_runs_csv(out / "runs.csv")) == 2
 
     nothing = subprocess.run(command, env=env, capture_output=True, text=True, timeout=120)
-    assert nothing.returncode == 0 and "4 of 4 runs done" in nothing.stderr
+    assert nothing.returncode == 0 and "2 of 2 runs done" in nothing.stderr
 
 
 def test_a_run_past_its_time_limit_is_killed_whole_and_reported(tmp_path):

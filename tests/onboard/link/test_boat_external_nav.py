@@ -113,7 +113,7 @@ def test_the_autopilot_positions_itself_from_the_boat_and_accepts_guided(tmp_pat
 
 
 def test_without_external_nav_guided_is_refused_as_rover_does(tmp_path):
-    gcs, _, log, boat = _run(tmp_path, DATA / "dock-short.yaml", 6, 4)
+    gcs, _, log, boat = _run(tmp_path, DATA / "dock-short.yaml", 4, 2)     # armed at 1 s
     assert "external_nav" not in log[0]
     assert any(t["armed"] for t in log if t["type"] == "tick")      # armed in MANUAL, searching
     assert gcs.positions == []                                      # no position estimate at all

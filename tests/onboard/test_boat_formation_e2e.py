@@ -23,14 +23,26 @@ PORT_BASE = 18550
 TOLERANCE_M = 0.1
 
 
-def test_three_blind_boats_form_the_triangle(tmp_path):
-    out = tmp_path / "run"
+def _swarm(out, port_base: int, *extra: str, timeout_s: float) -> list[str]:
+    """One `scarab swarm` run of the triangle: its sim.jsonl lines but those with a wall-clock field."""
     result = subprocess.run(
         [sys.executable, "-m", "onboard.cli", "swarm", str(TRIANGLE_SCENARIO), "--out", str(out),
-         "--port-base", str(PORT_BASE), "--no-plots"],
-        capture_output=True, text=True, timeout=280)
+         "--port-base", str(port_base), "--no-plots", *extra],
+        capture_output=True, text=True, timeout=timeout_s)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert "Traceback" not in result.stderr
+    return [line for line in (out / "sim.jsonl").read_text().splitlines() if "wall" not in line]
+
+
+@pytest.fixture(scope="module")
+def triangle(tmp_path_factory):
+    """The triangle run to convergence, which both tests below read."""
+    out = tmp_path_factory.mktemp("triangle") / "run"
+    return out, _swarm(out, PORT_BASE, timeout_s=280)
+
+
+def test_three_blind_boats_form_the_triangle(triangle):
+    out, _ = triangle
 
     # --- the truth, scored here from sim.jsonl
     shape = load_shape(TRIANGLE_SHAPE)
@@ -80,18 +92,12 @@ def test_three_blind_boats_form_the_triangle(tmp_path):
         assert "perception_connected" in events and "perception_corrupt" not in events
 
 
-def test_two_runs_of_the_same_seed_are_identical(tmp_path):
+def test_two_runs_of_the_same_seed_are_identical(triangle, tmp_path):
     """The determinism contract end to end: the records each tick uses do not depend
     on how the event loop happened to serve the TCP and UDP sockets, so two runs
-    give the same truth, step for step."""
-    logs = []
-    for run in ("first", "second"):
-        out = tmp_path / run
-        result = subprocess.run(
-            [sys.executable, "-m", "onboard.cli", "swarm", str(TRIANGLE_SCENARIO), "--out", str(out),
-             "--port-base", str(PORT_BASE + 300), "--no-plots", "--duration", "15"],
-            capture_output=True, text=True, timeout=200)
-        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-        logs.append([line for line in (out / "sim.jsonl").read_text().splitlines() if "wall" not in line])
-    assert len(logs[0]) > 3 * 140
-    assert logs[0] == logs[1]
+    give the same truth, step for step. The second run is the first 15 s of the
+    same seed (on other ports): the converged run's first 15 s, line for line."""
+    _, full = triangle
+    short = _swarm(tmp_path / "short", PORT_BASE + 300, "--duration", "15", timeout_s=200)
+    assert len(short) > 3 * 140
+    assert short == full[:len(short)]

@@ -4,8 +4,10 @@ scenario time.
 A fault comes from the scenario file (`faults:`, a list of mappings) or from the
 command line (`--fault KIND:BOAT:START_S:END_S[:KEY=VALUE,...]`); both are read by
 `fault_from_mapping`, so they take the same keys and give the same one-line
-errors. The runner asks `FaultSchedule` what is active for a boat at an instant
-and logs each fault's start and end as events (docs/faults.md).
+errors. The runner asks `FaultSchedule.at` what a boat's faults do at an instant
+(a `FaultState`: what its link carries, its autopilot senses, its pods give, its
+cameras see); the schedule logs each fault's start and end as events
+(docs/faults.md).
 
 Kinds:
   link_drop        every MAVLink byte between the boat and its autopilot is lost
@@ -22,7 +24,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Protocol, Sequence
+
+from hil_sim.sensing.fog import fog_detection_range_m
 
 KINDS = ("link_drop", "gps_loss", "thruster", "camera_blackout", "fog")
 THRUSTER_MODES = ("dead", "stuck", "weak")
@@ -181,6 +185,8 @@ def thruster_commands_with_faults(commands: Sequence[float], faults: Sequence[Fa
     thruster faults hold; a pod the boat does not have is ignored."""
     out = list(commands)
     for fault in faults:
+        if fault.kind != "thruster":
+            continue
         index = fault.pod - 1
         if not 0 <= index < len(out):
             continue
@@ -193,10 +199,71 @@ def thruster_commands_with_faults(commands: Sequence[float], faults: Sequence[Fa
     return out
 
 
-class FaultSchedule:
-    """Which faults hold for a boat at an instant, and their start and end events."""
+class Sighting(Protocol):
+    """A neighbour record or a hazard, in the boat's body frame."""
+    x_fwd_m: float
+    y_stbd_m: float
 
-    def __init__(self, faults: Sequence[Fault], on_event: Callable[..., None] | None = None):
+
+@dataclass(frozen=True)
+class FaultState:
+    """What one boat's faults do at one instant, as the runner needs it where each
+    thing passes: what its link carries, what its autopilot senses, what its pods
+    give, what its cameras see. A kind's effect is one property here."""
+
+    faults: tuple[Fault, ...] = ()
+    serial_gone: bool = False       # its autopilot's serial port is unplugged (--serial-outage)
+
+    def _of(self, kind: str) -> list[Fault]:
+        return [f for f in self.faults if f.kind == kind]
+
+    @property
+    def link_dropped(self) -> bool:
+        """Every MAVLink byte between the boat and its autopilot is lost."""
+        return bool(self._of("link_drop"))
+
+    @property
+    def gps_lost(self) -> bool:
+        return bool(self._of("gps_loss"))
+
+    @property
+    def blacked_out(self) -> bool:
+        """Its cameras see nothing: no frames leave its rig, its records are empty."""
+        return bool(self._of("camera_blackout"))
+
+    @property
+    def fog_visibility_m(self) -> float:
+        """The visibility of the thickest fog its cameras are in (inf: clear air)."""
+        return min((f.visibility_m for f in self._of("fog")), default=math.inf)
+
+    def pod_commands(self, commands: Sequence[float]) -> list[float]:
+        """What its pods do when the autopilot commands `commands`."""
+        return thruster_commands_with_faults(commands, self.faults)
+
+    def sees(self, sightings: Sequence[Sighting] | None) -> Sequence[Sighting] | None:
+        """Of what the `sensor` model sensed (neighbour records or hazards), what its
+        cameras still give: nothing in a blackout, in fog what lies within the range
+        at which the camera path still finds a tag."""
+        if self.blacked_out:
+            return []
+        visibility_m = self.fog_visibility_m
+        if not sightings or math.isinf(visibility_m):
+            return sightings
+        reach_m = fog_detection_range_m(visibility_m)
+        return [s for s in sightings if math.hypot(s.x_fwd_m, s.y_stbd_m) <= reach_m]
+
+
+NO_FAULTS = FaultState()
+
+
+class FaultSchedule:
+    """Which faults hold for a boat at an instant, and their start and end events.
+
+    `serial_outages` (boat id -> windows of scenario time) unplug a boat's serial
+    port; they have their own events, logged by the runner, so they are not faults."""
+
+    def __init__(self, faults: Sequence[Fault], on_event: Callable[..., None] | None = None,
+                 serial_outages: dict[int, list[tuple[float, float]]] | None = None):
         self.faults = tuple(faults)
         self._by_boat: dict[int, tuple[Fault, ...]] = {}
         for fault in self.faults:
@@ -204,9 +271,10 @@ class FaultSchedule:
         self._on = [False] * len(self.faults)
         self._index = {id(f): i for i, f in enumerate(self.faults)}
         self.on_event = on_event
+        self.serial_outages = {boat: list(w) for boat, w in (serial_outages or {}).items() if w}
 
     def __bool__(self) -> bool:
-        return bool(self.faults)
+        return bool(self.faults) or bool(self.serial_outages)
 
     def boat_has(self, boat_id: int, kind: str) -> bool:
         return any(f.kind == kind for f in self._by_boat.get(boat_id, ()))
@@ -225,3 +293,12 @@ class FaultSchedule:
             if on and (kind is None or fault.kind == kind):
                 found.append(fault)
         return found
+
+    def at(self, boat_id: int, now_s: float) -> FaultState:
+        """What the boat's faults do at now_s (logging starts and ends as `active`)."""
+        faults = self.active(boat_id, now_s)
+        windows = self.serial_outages.get(boat_id, ())
+        serial_gone = any(start <= now_s < end for start, end in windows)
+        if not faults and not serial_gone:
+            return NO_FAULTS
+        return FaultState(tuple(faults), serial_gone)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from hil_sim.autopilot import AutopilotEmulator
-from hil_sim.faults import Fault, FaultSchedule, thruster_commands_with_faults
+from hil_sim.faults import NO_FAULTS, Fault, FaultSchedule, FaultState
 from hil_sim.physics.environment import Environment, environment_config_from_mapping
 from hil_sim.physics.thrusters import pwm_to_command
 from hil_sim.physics.vessel import Vessel
@@ -30,7 +30,6 @@ from hil_sim.physics.hull import load_boat_model
 from hil_sim.run_log import RunLog, boat_step_record
 from hil_sim.perception_server import PerceptionServer
 from hil_sim.scenario import BoatSpec, Scenario, autopilot_port
-from hil_sim.sensing.fog import fog_detection_range_m
 from hil_sim.sensing.relative_sensor import (RelativeSensor, observations_header_json,
                                              relative_sensor_config_from_mapping)
 from onboard.perception.wire import perception_port
@@ -64,7 +63,7 @@ class SimBoat:
     perception_queue: list[tuple[float, dict | bytes, bytes]] = field(default_factory=list)
     camera_rig: "CameraRig | None" = None
     telemetry_sent_wall: float | None = None   # wall time its latest telemetry left
-    faults_now: list = field(default_factory=list)   # its faults active at the latest substep
+    faults: FaultState = NO_FAULTS   # what its faults do at the latest substep
 
     @property
     def boat_id(self) -> int:
@@ -123,13 +122,12 @@ class SimRunner:
         outage_faults = tuple(Fault("link_drop", boat, start, end)
                               for boat, windows in sorted((link_outages or {}).items())
                               for start, end in windows)
-        self.faults = FaultSchedule(scenario.faults + tuple(faults) + outage_faults,
-                                    on_event=self._fault_event)
         # each boat's autopilot also on a pty at serial_dir/boat<id> (hil_sim/autopilot/pty_port.py)
         self.serial_dir = None if serial_dir is None else Path(serial_dir)
-        self.serial_outages = serial_outages or {}
-        if self.serial_outages and self.serial_dir is None:
+        if serial_outages and self.serial_dir is None:
             raise ValueError("a serial outage needs the boats' serial ports (--serial DIR)")
+        self.faults = FaultSchedule(scenario.faults + tuple(faults) + outage_faults,
+                                    on_event=self._fault_event, serial_outages=serial_outages)
         self.environment = Environment(environment_config_from_mapping(scenario.environment),
                                        seed=scenario.seed)
         self.sim_time_s = 0.0
@@ -186,10 +184,9 @@ class SimRunner:
         truths = {b.boat_id: b.truth for b in self.boats}
         objects = None
         for boat in self.boats:
-            if not boat.camera_rig.due(self.sim_time_s) or self._blacked_out(boat):
+            if not boat.camera_rig.due(self.sim_time_s) or boat.faults.blacked_out:
                 continue
-            fog_m = self._fog_visibility_m(boat)
-            boat.camera_rig.set_fog(math.inf if fog_m is None else fog_m)
+            boat.camera_rig.set_fog(boat.faults.fog_visibility_m)
             if objects is None:            # one scene per instant, shared by every rig
                 objects = scene_objects(truths, self._cube, patches=self._obstacle_patches)
             for header, payload in boat.camera_rig.capture_due(self.sim_time_s, truths, self._cube, objects):
@@ -251,19 +248,16 @@ class SimRunner:
         function of time and place, so boats can be stepped in any order."""
         dt_s = self.scenario.physics_dt_s
         now_s = step * dt_s
-        faults = self._apply_faults(boat, now_s) if self.faults else ()
-        if self.serial_outages:
-            self._apply_serial_outage(boat, now_s)
+        if self.faults:
+            self._apply_faults(boat, now_s)
         if read_link:
             boat.autopilot.handle_incoming(now_s)
         pwm_us = boat.autopilot.update(now_s, dt_s, self._autopilot_view(boat))
         boat.thruster_commands = [
             pwm_to_command(pwm_us[ch - 1], *rng) if pwm_us[ch - 1] > 0 else 0.0
             for ch, rng in zip(boat.servo_channels, boat.servo_ranges)]
-        if faults:
-            pods = [f for f in faults if f.kind == "thruster"]
-            if pods:
-                boat.thruster_commands = thruster_commands_with_faults(boat.thruster_commands, pods)
+        if boat.faults.faults:
+            boat.thruster_commands = boat.faults.pod_commands(boat.thruster_commands)
         boat.vessel.step(dt_s, boat.thruster_commands, self.environment, now_s)
         boat.truth = boat.vessel.truth((step + 1) * dt_s)
 
@@ -307,15 +301,8 @@ class SimRunner:
                                                              self.scenario.obstacles)
         deliver_at = self.sim_time_s + self.relative_sensor.config.latency_s - 1e-9
         for boat in self.boats:
-            blind = self._blacked_out(boat)
-            seen = [] if blind else records[boat.boat_id]
-            near_hazards = [] if blind else hazards.get(boat.boat_id)
-            fog_m = self._fog_visibility_m(boat)
-            if fog_m is not None:
-                reach_m = fog_detection_range_m(fog_m)
-                seen = [r for r in seen if math.hypot(r.x_fwd_m, r.y_stbd_m) <= reach_m]
-                near_hazards = near_hazards and [h for h in near_hazards
-                                                 if math.hypot(h.x_fwd_m, h.y_stbd_m) <= reach_m]
+            seen = boat.faults.sees(records[boat.boat_id])
+            near_hazards = boat.faults.sees(hazards.get(boat.boat_id))
             header = observations_header_json(round(self.sim_time_s * 1000), seen, near_hazards)
             boat.perception_queue.append((deliver_at, header, b""))
             if self.relative_sensor.config.latency_s <= 0:
@@ -326,52 +313,32 @@ class SimRunner:
             _, header, payload = boat.perception_queue.pop(0)
             boat.perception.send(header, payload)
 
-    def _apply_faults(self, boat: SimBoat, now_s: float) -> list[Fault]:
-        """The boat's faults at now_s, applied to its link and its autopilot's GPS
-        (the thruster and camera faults act where their commands and frames pass)."""
-        faults = self.faults.active(boat.boat_id, now_s)
-        kinds = {f.kind for f in faults}
-        if self.faults.boat_has(boat.boat_id, "link_drop"):
-            if self._link_dropped(boat) and "link_drop" not in kinds and not boat.attached:
-                # the link is back and its process is alive: wait for it again, so
-                # the steps after the drop do not depend on how fast it reconnects
-                boat.attached, boat.missed_steps = True, 0
-                if self.log:
-                    self.log.event("boat_attached", now_s, boat=boat.boat_id, reason="its link is back")
-            boat.autopilot.set_link_down("link_drop" in kinds)
-        if self.faults.boat_has(boat.boat_id, "gps_loss"):
-            boat.autopilot.set_gps_lost("gps_loss" in kinds)
-        boat.faults_now = faults
-        return faults
+    def _apply_faults(self, boat: SimBoat, now_s: float) -> None:
+        """What the boat's faults do at now_s, applied to its link, its autopilot's GPS
+        and serial port (the thruster and camera faults act where their commands and
+        frames pass)."""
+        was, now = boat.faults, self.faults.at(boat.boat_id, now_s)
+        if was.link_dropped and not now.link_dropped and not boat.attached:
+            # the link is back and its process is alive: wait for it again, so
+            # the steps after the drop do not depend on how fast it reconnects
+            boat.attached, boat.missed_steps = True, 0
+            if self.log:
+                self.log.event("boat_attached", now_s, boat=boat.boat_id, reason="its link is back")
+        boat.autopilot.set_link_down(now.link_dropped)
+        if was.gps_lost or now.gps_lost:
+            boat.autopilot.set_gps_lost(now.gps_lost)
+        port = boat.autopilot.serial
+        if port is not None and port.present == now.serial_gone:
+            device = port.device_name
+            boat.autopilot.set_serial_present(not now.serial_gone)
+            if self.log:
+                self.log.event("serial_gone" if now.serial_gone else "serial_back", now_s, boat=boat.boat_id,
+                               device=device if now.serial_gone else port.device_name)
+        boat.faults = now
 
     def _fault_event(self, name: str, now_s: float, **fields) -> None:
         if self.log:
             self.log.event(name, now_s, **fields)
-
-    def _blacked_out(self, boat: SimBoat) -> bool:
-        """Its cameras see nothing: no frames leave its rig, its records are empty."""
-        return bool(boat.faults_now) and any(f.kind == "camera_blackout" for f in boat.faults_now)
-
-    @staticmethod
-    def _fog_visibility_m(boat: SimBoat) -> float | None:
-        """The visibility of the thickest fog the boat's cameras are in (None: clear)."""
-        fogs = [f.visibility_m for f in boat.faults_now if f.kind == "fog"]
-        return min(fogs) if fogs else None
-
-    def _link_dropped(self, boat: SimBoat) -> bool:
-        return any(f.kind == "link_drop" for f in boat.faults_now)
-
-    def _apply_serial_outage(self, boat: SimBoat, now_s: float) -> None:
-        windows = self.serial_outages.get(boat.boat_id)
-        if windows:
-            gone = any(start <= now_s < end for start, end in windows)
-            port = boat.autopilot.serial
-            if port.present == gone:
-                device = port.device_name
-                boat.autopilot.set_serial_present(not gone)
-                if self.log:
-                    self.log.event("serial_gone" if gone else "serial_back", now_s, boat=boat.boat_id,
-                                   device=device if gone else port.device_name)
 
     @property
     def _cameras_on(self) -> bool:
@@ -413,7 +380,7 @@ class SimRunner:
         now_s = self.sim_time_s
         waiting: list[SimBoat] = []
         for boat in self.boats:
-            if boat.attached and boat.faults_now and self._link_dropped(boat):
+            if boat.attached and boat.faults.link_dropped:
                 # its answers cannot reach the autopilot: waiting would only time out
                 self._detach(boat, "its link is dropped (fault)")
             if self._take_answer(boat) or not boat.attached:

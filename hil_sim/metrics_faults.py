@@ -111,12 +111,18 @@ def reaction_figures(fault: Fault, events: list[dict[str, Any]]) -> dict[str, An
     reaction = next((e for e in events if e["event"] in reacts and e["t_s"] >= fault.start_s - 1e-9), None)
     recovery = None if reaction is None else next(
         (e for e in events if e["event"] in recovers and e["t_s"] >= reaction["t_s"]), None)
-    return {
+    figures = {
         **fault.describe(),
         "reaction": None if reaction is None else reaction["event"],
         "time_to_react_s": None if reaction is None else round(reaction["t_s"] - fault.start_s, 3),
         "time_to_recover_s": None if recovery is None else round(recovery["t_s"] - fault.start_s, 3),
     }
+    if fault.kind == "thruster":
+        # a pod is evened out first and found dead by the response, so the verdict can come later
+        dead = next((e for e in events if e["event"] == "thruster_dead" and e["t_s"] >= fault.start_s - 1e-9),
+                    None)
+        figures["time_to_dead_s"] = None if dead is None else round(dead["t_s"] - fault.start_s, 3)
+    return figures
 
 
 def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path) -> dict[str, Any]:

@@ -116,16 +116,18 @@ class SteerThrottleOutput:
         return events
 
     def _through_pods(self, steering: float, throttle: float, heading_error_rad: float,
-                      yaw_rate_radps: float, dt_s: float) -> tuple[float, float]:
+                      yaw_rate_radps: float, dt_s: float, speed_mps: float | None = None,
+                      speed_cmd_mps: float | None = None) -> tuple[float, float]:
         """The loops' command as the pods can carry it: evened out around a weak pod,
         nothing with a dead one (onboard/control/thruster_health.py)."""
         if not self.pods.cfg.enabled:
             return steering, throttle
-        was = self.pods.health.state
-        found = self.pods.update(steering, throttle, heading_error_rad, yaw_rate_radps, dt_s)
+        was = self.pods.health.shares
+        found = self.pods.update(steering, throttle, heading_error_rad, yaw_rate_radps, dt_s,
+                                 speed_mps, speed_cmd_mps)
         self._events.extend(found)
         health = self.pods.health
-        if health.state == "weak" and was == "ok":
+        if health.state == "weak" and health.shares != was:
             # the integrator held the bias the weak pod needed; evened out, it must not
             self.heading.integrator.reset()
         if health.state == "dead":
@@ -142,7 +144,8 @@ class SteerThrottleOutput:
         throttle = self.speed.step(speed_cmd_mps, state.surge_over_ground_mps, dt_s)
         steering, throttle = self._through_pods(steering, throttle,
                                                 wrap_pi(heading_cmd_rad - state.heading_rad),
-                                                state.yaw_rate_radps, dt_s)
+                                                state.yaw_rate_radps, dt_s,
+                                                state.surge_over_ground_mps, speed_cmd_mps)
         return rc_command(steering, throttle, self.rc)
 
     def command_open_loop_speed(self, heading_cmd_rad: float, speed_cmd_mps: float,

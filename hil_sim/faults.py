@@ -11,6 +11,8 @@ cameras see); the schedule logs each fault's start and end as events
 
 Kinds:
   link_drop        every MAVLink byte between the boat and its autopilot is lost
+  link_delay       every MAVLink message between them arrives `delay_ms` late, both
+                   ways, in sim time (a whole number of control periods)
   gps_loss         the autopilot's GPS gives no fix (SITL's SIM_GPS_DISABLE)
   camera_blackout  the boat's cameras see nothing: no frames leave its rig (camera
                    fidelity), its neighbour records are empty (sensor fidelity)
@@ -28,8 +30,10 @@ from typing import Any, Callable, Iterable, Protocol, Sequence
 
 from hil_sim.sensing.fog import fog_detection_range_m
 
-KINDS = ("link_drop", "gps_loss", "thruster", "camera_blackout", "fog")
+KINDS = ("link_drop", "link_delay", "gps_loss", "thruster", "camera_blackout", "fog")
 THRUSTER_MODES = ("dead", "stuck", "weak")
+# longer is a dropped link, which link_drop says better
+MAX_LINK_DELAY_MS = 60_000.0
 
 
 class FaultError(ValueError):
@@ -46,6 +50,7 @@ class Fault:
     mode: str = "dead"           # thruster: dead | stuck | weak
     value: float = 0.0           # thruster: the stuck command in [-1, 1] or the weak factor in [0, 1]
     visibility_m: float = math.inf   # fog: meteorological visibility
+    delay_ms: float = 0.0        # link_delay: each way
 
     def active(self, now_s: float) -> bool:
         return self.start_s <= now_s < self.end_s
@@ -58,6 +63,8 @@ class Fault:
             fields.update(pod=self.pod, mode=self.mode, value=self.value)
         elif self.kind == "fog":
             fields.update(visibility_m=self.visibility_m)
+        elif self.kind == "link_delay":
+            fields.update(delay_ms=self.delay_ms)
         return fields
 
 
@@ -120,6 +127,13 @@ def fault_from_mapping(data: Any, where: str = "fault") -> Fault:
         if not 0.0 < visibility < math.inf:
             raise FaultError(f"{_at(where, 'visibility_m')}: expected a distance > 0, got {visibility:g}")
         fault = Fault(kind, boat, start_s, end_s, visibility_m=visibility)
+    elif kind == "link_delay":
+        known |= {"delay_ms"}
+        delay_ms = _number(data, "delay_ms", where)
+        if not 0.0 < delay_ms <= MAX_LINK_DELAY_MS:
+            raise FaultError(f"{_at(where, 'delay_ms')}: expected a delay in (0, {MAX_LINK_DELAY_MS:g}] ms, "
+                             f"got {delay_ms:g}")
+        fault = Fault(kind, boat, start_s, end_s, delay_ms=delay_ms)
     unknown = sorted(set(data) - known)
     if unknown:
         raise FaultError(f"{_at(where, unknown[0])}: unknown key for a {kind} fault (typo?); "
@@ -161,23 +175,34 @@ def fault_text(fault: Fault) -> str:
                                   for k, v in extra.items()) if extra else "")
 
 
-def faults_from_list(data: Any, boat_ids: Iterable[int], where: str = "faults") -> tuple[Fault, ...]:
-    """The scenario's `faults:` list, every boat id checked against the scenario's."""
+def faults_from_list(data: Any, boat_ids: Iterable[int], where: str = "faults",
+                     control_period_s: float | None = None) -> tuple[Fault, ...]:
+    """The scenario's `faults:` list, checked against the scenario (check_boats)."""
     if data is None:
         return ()
     if not isinstance(data, list):
         raise FaultError(f"{where}: expected a list of faults, got {type(data).__name__}")
     faults = tuple(fault_from_mapping(entry, f"{where}[{i}]") for i, entry in enumerate(data))
-    check_boats(faults, boat_ids, where)
+    check_boats(faults, boat_ids, where, control_period_s)
     return faults
 
 
-def check_boats(faults: Sequence[Fault], boat_ids: Iterable[int], where: str = "fault") -> None:
+def check_boats(faults: Sequence[Fault], boat_ids: Iterable[int], where: str = "fault",
+                control_period_s: float | None = None) -> None:
+    """Every fault's boat is one of the scenario's; with the scenario's control
+    period, every link delay is a whole number of them: the boat answers the
+    telemetry of a control-step boundary, and a delay that lands it between
+    boundaries would make a lockstep run depend on when the boat's answer came."""
     ids = set(boat_ids)
     for fault in faults:
         if fault.boat not in ids:
             raise FaultError(f"{where}: boat {fault.boat} is not in the scenario (boats "
                              f"{', '.join(map(str, sorted(ids)))})")
+        if fault.kind == "link_delay" and control_period_s is not None:
+            periods = fault.delay_ms / (1000.0 * control_period_s)
+            if abs(periods - round(periods)) > 1e-6:
+                raise FaultError(f"{where}: delay_ms: expected a whole number of control periods "
+                                 f"({1000.0 * control_period_s:g} ms), got {fault.delay_ms:g}")
 
 
 def thruster_commands_with_faults(commands: Sequence[float], faults: Sequence[Fault]) -> list[float]:
@@ -221,6 +246,12 @@ class FaultState:
     def link_dropped(self) -> bool:
         """Every MAVLink byte between the boat and its autopilot is lost."""
         return bool(self._of("link_drop"))
+
+    @property
+    def link_delay_s(self) -> float:
+        """How late every message between the boat and its autopilot arrives, each way
+        (the longest of the delays laid on it; 0: on time)."""
+        return max((f.delay_ms for f in self._of("link_delay")), default=0.0) / 1000.0
 
     @property
     def gps_lost(self) -> bool:

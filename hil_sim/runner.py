@@ -325,6 +325,8 @@ class SimRunner:
             if self.log:
                 self.log.event("boat_attached", now_s, boat=boat.boat_id, reason="its link is back")
         boat.autopilot.set_link_down(now.link_dropped)
+        step = round(now_s / self.scenario.physics_dt_s)
+        boat.autopilot.set_link_delay(*self._link_delay(boat, now.link_delay_s, step))
         if was.gps_lost or now.gps_lost:
             boat.autopilot.set_gps_lost(now.gps_lost)
         port = boat.autopilot.serial
@@ -335,6 +337,26 @@ class SimRunner:
                 self.log.event("serial_gone" if now.serial_gone else "serial_back", now_s, boat=boat.boat_id,
                                device=device if now.serial_gone else port.device_name)
         boat.faults = now
+
+    def _link_delay(self, boat: SimBoat, wanted_s: float, step: int) -> tuple[float, float]:
+        """(from when, delay) for the boat's link at the start of physics step `step`.
+        A longer delay applies at once (the link falls silent until the first
+        delayed message is due). A shorter one is caught up one control period
+        every second control step, losing the period of messages in flight just
+        before that step's boundary: the boat keeps receiving, its autopilot's
+        time advancing two periods a step (cut at once, it would jump by the whole
+        delay, which the boat's clock takes for a gap when it is over 1 s), and
+        what it receives after each loss starts on a boundary, at a boundary, so
+        the boundary telemetry it answers stays on the steps' boundaries."""
+        dt_s = self.scenario.physics_dt_s
+        held_s = boat.autopilot.link_delay_s
+        if wanted_s >= held_s:
+            return step * dt_s, wanted_s
+        if (step + 1) % (2 * self.scenario.substeps_per_control_step):
+            return step * dt_s, held_s
+        period_s = self.scenario.control_period_s
+        # what this step sends leaves at its end, the boundary
+        return (step + 1) * dt_s, max(wanted_s, (round(held_s / period_s) - 1) * period_s)
 
     def _fault_event(self, name: str, now_s: float, **fields) -> None:
         if self.log:
@@ -383,7 +405,7 @@ class SimRunner:
             if boat.attached and boat.faults.link_dropped:
                 # its answers cannot reach the autopilot: waiting would only time out
                 self._detach(boat, "its link is dropped (fault)")
-            if self._take_answer(boat) or not boat.attached:
+            if self._take_answer(boat) or not boat.attached or not self._has_to_answer(boat, now_s):
                 if apart:
                     self._advance_boat_through_step(boat, first_step, substeps, read_link=True)
             else:
@@ -419,6 +441,13 @@ class SimRunner:
         else:
             for _ in range(substeps):
                 self._substep()
+
+    @staticmethod
+    def _has_to_answer(boat: SimBoat, now_s: float) -> bool:
+        """Whether the boat has this boundary's telemetry to answer: on a delayed
+        link, not while the first delayed boundary is still on its way (a boat
+        answers the boundary it receives, the one a delay before)."""
+        return not boat.autopilot.link_delay_s or boat.autopilot.delivered_s == now_s
 
     # While waiting for boats, look this often whether a waited-for boat's
     # perception stream has closed.

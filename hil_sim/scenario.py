@@ -278,7 +278,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
     if len(set(ids)) != len(ids):
         raise top.error("boats", f"boat ids must be unique, got {ids}")
     try:
-        faults = faults_from_list(top._get("faults", None, False), ids)
+        faults = faults_from_list(top._get("faults", None, False), ids, control_period_s=control_period_s)
     except FaultError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
     top.finish()

@@ -32,7 +32,7 @@ def sim_command(args: argparse.Namespace) -> int:
     faults = tuple(getattr(args, "fault", None) or ())
     try:
         from hil_sim.faults import FaultError, check_boats
-        check_boats(faults, [b.boat_id for b in scenario.boats], "--fault")
+        check_boats(faults, [b.boat_id for b in scenario.boats], "--fault", scenario.control_period_s)
     except FaultError as exc:
         print(f"scarab sim: {exc}", file=sys.stderr)
         return 2

@@ -110,7 +110,7 @@ def with_faults(scenario: Scenario, faults) -> Scenario:
     then score the faults the run had."""
     if not faults:
         return scenario
-    check_boats(faults, [b.boat_id for b in scenario.boats], "--fault")
+    check_boats(faults, [b.boat_id for b in scenario.boats], "--fault", scenario.control_period_s)
     return replace(scenario, faults=scenario.faults + tuple(faults))
 
 

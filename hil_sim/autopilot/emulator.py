@@ -10,7 +10,9 @@ scan, a flood of junk) never pile up as telemetry destinations. With `serial_lin
 a pseudo-terminal behind that symlink (pty_port.py), which gets the same
 telemetry and whose input is one more MAVLink byte stream; `fileno()` is then an
 epoll descriptor over both, so a caller's select() still watches one descriptor
-per autopilot, whatever the pty does.
+per autopilot, whatever the pty does. A link delay (`set_link_delay`, in sim time)
+holds the boat's messages before the core acts on them and the autopilot's
+datagrams before they leave (link_delay.py).
 """
 from __future__ import annotations
 
@@ -23,8 +25,9 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from ..truth import VehicleTruth
+from .link_delay import DelayLine
 from .params import ParamTable, default_params_path
-from .protocol import GPS_EPOCH_AT_BOOT_US, AutopilotCore
+from .protocol import COMMAND_MESSAGES, COMPANION_COMPID, GPS_EPOCH_AT_BOOT_US, AutopilotCore
 from .pty_port import PtyPort
 from .signing import EmulatorSigning
 
@@ -76,6 +79,10 @@ class AutopilotEmulator:
         self.peers: list[tuple[str, int]] = []
         self._peer_heard_s: dict[tuple[str, int], float] = {}
         self._link_down = False
+        self._inbound = DelayLine()      # parsed messages from the boat, waiting their delay
+        self._outbound = DelayLine()     # datagrams to the boat, waiting their delay
+        self._lost_in_flight = {"all": 0, "commands": 0}   # companion messages a delay change lost
+        self.delivered_s: float | None = None   # sim time of the latest datagram sent
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.bind((listen_host, listen_port))
@@ -149,7 +156,7 @@ class AutopilotEmulator:
                 if msg.get_type() == "SETUP_SIGNING":
                     self.signing.handle_setup_signing(msg, self.boat_id)
                     continue
-                self.core.handle_message(msg, self.now_s)
+                self._take_in(msg)
         if self.serial is not None:
             count += self._read_serial()
         self._expire_peers()
@@ -196,27 +203,74 @@ class AutopilotEmulator:
                 if msg.get_type() == "SETUP_SIGNING":
                     self.signing.handle_setup_signing(msg, self.boat_id)
                     continue
+                self._take_in(msg)
+
+    def _take_in(self, msg) -> None:
+        """A message from the link: acted on now, or after the link's delay."""
+        if self._inbound.active:
+            self._inbound.hold(self.now_s, msg)
+        else:
+            self.core.handle_message(msg, self.now_s)
+
+    def _release_inbound(self) -> None:
+        if self._inbound:
+            due = self._inbound.due(self.now_s)
+            for msg in due:
                 self.core.handle_message(msg, self.now_s)
+            if due:
+                self._send(self.core.take_outbox())
 
     def update(self, now_s: float, dt_s: float, truth: VehicleTruth) -> list[int]:
         self.now_s = max(self.now_s, now_s)
+        self._release_inbound()
         return self.core.update(now_s, dt_s, truth)
 
     def send_due_telemetry(self, now_s: float, truth: VehicleTruth | None = None) -> None:
         self.now_s = max(self.now_s, now_s)
+        if self._outbound:
+            self._transmit([d for datagrams in self._outbound.due(self.now_s) for d in datagrams])
         self._send(self.core.due_telemetry(now_s, truth))
+
+    @staticmethod
+    def _companion(msgs, kind: str) -> int:
+        """How many of msgs are from the companion (all, or control commands only)."""
+        return sum(1 for msg in msgs if msg.get_srcComponent() == COMPANION_COMPID
+                   and (kind == "all" or msg.get_type() in COMMAND_MESSAGES))
+
+    def _sent_by_companion(self, kind: str) -> int:
+        """What the companion sent that was not handled: in flight on a delayed link,
+        or lost in flight when its delay changed."""
+        in_flight = self._companion(self._inbound, kind) if self._inbound else 0
+        return in_flight + self._lost_in_flight[kind]
 
     @property
     def companion_message_count(self) -> int:
-        return self.core.companion_message_count
+        """Messages from compid 191 (those a delayed link holds or lost count: they were sent)."""
+        return self.core.companion_message_count + self._sent_by_companion("all")
 
     @property
     def companion_command_count(self) -> int:
-        """Control commands (RC override, manual control, guided targets) from compid 191."""
-        return self.core.companion_command_count
+        """Control commands (RC override, manual control, guided targets) from compid
+        191, with those a delayed link holds or lost: under lockstep a boat has
+        answered its step when its command has left, whatever the link does with it."""
+        return self.core.companion_command_count + self._sent_by_companion("commands")
 
     def set_link_down(self, down: bool) -> None:
         self._link_down = bool(down)
+
+    def set_link_delay(self, from_s: float, delay_s: float) -> None:
+        """Hold every message that enters the link from from_s on, both ways, for
+        delay_s of sim time (0: none); a shorter delay loses what would come with
+        or after them (link_delay.py)."""
+        lost = self._inbound.set_delay(from_s, delay_s)
+        if lost:
+            for kind in self._lost_in_flight:
+                self._lost_in_flight[kind] += self._companion(lost, kind)
+        self._outbound.set_delay(from_s, delay_s)
+
+    @property
+    def link_delay_s(self) -> float:
+        return self._inbound.delay_s
 
     def set_gps_lost(self, lost: bool) -> None:
         """Lose or regain the GPS fix, as SITL does when SIM_GPS_DISABLE is set (a boat
@@ -259,6 +313,13 @@ class AutopilotEmulator:
         serial = self.serial if self.serial is not None and self.serial.present else None
         if self._link_down or not (self.peers or serial) or not msgs:
             return
+        datagrams = self._pack(msgs)
+        if self._outbound.active:
+            self._outbound.hold(self.now_s, datagrams)
+        else:
+            self._transmit(datagrams)
+
+    def _pack(self, msgs: list) -> list[bytes]:
         datagrams: list[bytes] = []
         current = bytearray()
         for m in msgs:
@@ -273,6 +334,13 @@ class AutopilotEmulator:
             current.extend(buf)
         if current:
             datagrams.append(bytes(current))
+        return datagrams
+
+    def _transmit(self, datagrams: list[bytes]) -> None:
+        serial = self.serial if self.serial is not None and self.serial.present else None
+        if self._link_down or not datagrams:
+            return
+        self.delivered_s = self.now_s
         for datagram in datagrams:
             for peer in self.peers:
                 try:

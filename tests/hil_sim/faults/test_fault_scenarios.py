@@ -64,3 +64,38 @@ def test_the_raft_forms_through_a_fog_bank(tmp_path):
     assert len(metrics["faults"]) == 6 and metrics["reacted"] >= 1
     assert metrics["time_to_react_s"] <= 2.0
     assert metrics["time_to_recover_s"] is not None and metrics["time_to_recover_s"] < 40.0
+
+
+def _steps_and_events(out):
+    import json
+    steps = [json.loads(line) for line in (out / "sim.jsonl").read_text().splitlines() if line.startswith('{"t":')]
+    events = [json.loads(line)["event"] for line in (out / "boat-1.jsonl").read_text().splitlines()
+              if '"type":"event"' in line]
+    return steps, events
+
+
+def test_a_link_delay_within_the_timeouts_is_not_taken_for_a_loss(tmp_path):
+    # 300 ms each way: the boat's commands reach its autopilot 0.6 s after the
+    # telemetry they answer, inside RC_OVERRIDE_TIME (1 s)
+    metrics = run_swarm("line", tmp_path, 21150, "--no-plots", "--duration", "35",
+                        "--fault", "link_delay:1:10:25:delay_ms=300")
+    assert metrics["lockstep_timeouts"] == 0
+    steps, events = _steps_and_events(tmp_path)
+    delayed = [s for s in steps if 10.0 <= s["t"] < 25.0]
+    assert all(s["mode"] == "MANUAL" and s["armed"] for s in steps if s["t"] >= 2.0)
+    assert all(max(map(abs, s["thrusters"])) > 0.2 for s in delayed)       # it drove all through
+    assert not {"link_lost", "control_taken_over", "stamp_rejected"} & set(events)
+
+
+def test_a_link_delay_beyond_the_failsafe_times_holds_the_boat(tmp_path):
+    # 4 s each way: at its start nothing reaches the autopilot for 8 s (its
+    # commands answer telemetry that is 4 s on its way); RC_OVERRIDE_TIME stops the
+    # pods after 1 s, FS_GCS_TIMEOUT + FS_TIMEOUT (6.5 s) takes HOLD
+    metrics = run_swarm("line", tmp_path, 21250, "--no-plots", "--duration", "30",
+                        "--fault", "link_delay:1:10:30:delay_ms=4000")
+    assert metrics["lockstep_timeouts"] == 0
+    steps, events = _steps_and_events(tmp_path)
+    stopped = next(s["t"] for s in steps if s["t"] >= 10.0 and s["thrusters"] == [0.0, 0.0])
+    held = next(s["t"] for s in steps if s["mode"] == "HOLD")
+    assert 10.9 <= stopped <= 11.2 and 16.4 <= held <= 16.7
+    assert "control_taken_over" in events and "link_lost" not in events

@@ -5,15 +5,16 @@ import math
 import pytest
 import yaml
 
-from hil_sim.faults import (Fault, FaultError, FaultSchedule, fault_from_mapping, fault_from_text,
-                            fault_text, faults_from_list, thruster_commands_with_faults)
+from hil_sim.faults import (Fault, FaultError, FaultSchedule, check_boats, fault_from_mapping,
+                            fault_from_text, fault_text, faults_from_list, thruster_commands_with_faults)
 from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path
 
 
 @pytest.mark.parametrize("text", ["link_drop:3:20:28", "gps_loss:1:10:end", "gps_loss:2:5:",
                                   "thruster:2:30::pod=2,mode=stuck,value=0.4",
                                   "thruster:1:0:60:mode=weak,value=0.25",
-                                  "fog:2:20:60:visibility_m=10.0", "camera_blackout:1:3:9"])
+                                  "fog:2:20:60:visibility_m=10.0", "camera_blackout:1:3:9",
+                                  "link_delay:1:20:60:delay_ms=300"])
 def test_the_command_line_form_reads_back_to_the_same_fault(text):
     fault = fault_from_text(text)
     assert fault_from_text(fault_text(fault)) == fault
@@ -37,6 +38,9 @@ def test_a_fault_without_an_end_lasts_the_run():
     ("gps_loss:x:1:2", "boat: expected a boat id"),
     ("gps_loss:1:-1:2", "start_s: expected a time >= 0"),
     ("gps_loss:1:2", "expected KIND:BOAT:START_S:END_S"),
+    ("link_delay:1:2:3", "delay_ms: missing"),
+    ("link_delay:1:2:3:delay_ms=0", "delay_ms: expected a delay in (0, 60000] ms"),
+    ("link_delay:1:2:3:delay_ms=1e6", "delay_ms: expected a delay in (0, 60000] ms"),
 ])
 def test_a_bad_fault_is_refused_with_the_key_named(text, names):
     with pytest.raises(FaultError) as error:
@@ -79,3 +83,32 @@ def test_the_schedule_reports_each_start_and_end_once():
     assert seen == [0] * 10 + [1] * 10 + [0] * 10
     assert events == [("fault_start", 1.0, "gps_loss"), ("fault_end", 2.0, "gps_loss")]
     assert schedule.boat_has(1, "link_drop") and not schedule.boat_has(2, "link_drop")
+
+
+def test_a_link_delay_is_a_whole_number_of_control_periods():
+    # the boat answers a boundary's telemetry: delayed between boundaries, a lockstep
+    # step would depend on when its answer came
+    check_boats([fault_from_text("link_delay:1:2:3:delay_ms=300")], [1], "--fault", 0.1)
+    with pytest.raises(FaultError, match=r"delay_ms: expected a whole number of control periods \(100 ms\), "
+                                         "got 250"):
+        check_boats([fault_from_text("link_delay:1:2:3:delay_ms=250")], [1], "--fault", 0.1)
+    with pytest.raises(FaultError, match=r"faults: delay_ms: expected a whole number"):
+        faults_from_list([{"kind": "link_delay", "boat": 1, "start_s": 2, "delay_ms": 50}], [1],
+                         control_period_s=0.1)
+
+
+def test_the_state_of_a_boat_says_what_its_link_and_cameras_do():
+    schedule = FaultSchedule([Fault("link_delay", 1, 1.0, 5.0, delay_ms=300.0),
+                              Fault("link_delay", 1, 2.0, 3.0, delay_ms=1200.0),
+                              Fault("fog", 1, 0.0, visibility_m=10.0)])
+    assert schedule.at(1, 1.5).link_delay_s == 0.3 and schedule.at(1, 2.5).link_delay_s == 1.2
+    assert schedule.at(1, 6.0).link_delay_s == 0.0 and schedule.at(2, 2.5).link_delay_s == 0.0
+
+    class Seen:
+        def __init__(self, x, y):
+            self.x_fwd_m, self.y_stbd_m = x, y
+
+    near, far = Seen(3.0, 1.0), Seen(6.0, 0.0)
+    state = schedule.at(1, 0.5)
+    assert state.sees([near, far]) == [near] and state.sees(None) is None
+    assert FaultSchedule([Fault("camera_blackout", 1, 0.0)]).at(1, 1.0).sees([near]) == []

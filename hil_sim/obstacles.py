@@ -5,7 +5,10 @@ World frame: local NED, (north_m, east_m). A sandbar is a simple polygon given b
 its vertices in either winding; a point hazard is a disc of `radius_m` about its
 centre. The one question every user asks is where the nearest point of an
 obstacle's edge is from a place, and whether the place is inside: the sensor
-reports that point, the metrics its distance.
+reports that point, the metrics its distance. The sensor also reports the
+obstacle's extent as seen from the place (`silhouette_ends`): the points of its
+outline, within a range, at the smallest and largest bearing, i.e. where the
+obstacle ends to port and to starboard of the nearest point.
 
 Scenario form (`obstacles:`, a list):
 
@@ -101,6 +104,56 @@ class Hazard:
 
 
 Obstacle = Sandbar | Hazard
+
+
+def _clip_to_disc(a: tuple[float, float], b: tuple[float, float], radius_m: float
+                  ) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """The part of segment a-b (relative to the disc's centre) within radius_m, or None."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    qa = dx * dx + dy * dy
+    qb = 2.0 * (a[0] * dx + a[1] * dy)
+    qc = a[0] * a[0] + a[1] * a[1] - radius_m * radius_m
+    if qa == 0.0:
+        return (a, b) if qc <= 0.0 else None
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return None
+    root = math.sqrt(disc)
+    t0, t1 = max(0.0, (-qb - root) / (2.0 * qa)), min(1.0, (-qb + root) / (2.0 * qa))
+    if t0 > t1:
+        return None
+    return (a[0] + t0 * dx, a[1] + t0 * dy), (a[0] + t1 * dx, a[1] + t1 * dy)
+
+
+def silhouette_ends(obstacle: Obstacle, north_m: float, east_m: float, range_m: float
+                    ) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """Where the obstacle ends as seen from a place, world NED: (port end, starboard
+    end), the points of its outline within range_m at the smallest and largest
+    bearing measured from the nearest edge point's (a boat facing the nearest point
+    has the first on its left). None when the place is on the obstacle (it then
+    surrounds the place) or no part of it is within range_m."""
+    near = obstacle.nearest(north_m, east_m)
+    if near.inside or near.distance_m > range_m:
+        return None
+    ref = math.atan2(near.east_m - east_m, near.north_m - north_m)
+    outline = obstacle.outline_ned_m()
+    port = stbd = None
+    for k in range(len(outline)):
+        a = (outline[k][0] - north_m, outline[k][1] - east_m)
+        b = (outline[(k + 1) % len(outline)][0] - north_m, outline[(k + 1) % len(outline)][1] - east_m)
+        clipped = _clip_to_disc(a, b, range_m)
+        if clipped is None:
+            continue
+        # along a straight piece the bearing is monotonic: its extremes are its ends
+        for dn, de in clipped:
+            rel = math.remainder(math.atan2(de, dn) - ref, 2.0 * math.pi)
+            if port is None or rel < port[0]:
+                port = (rel, dn, de)
+            if stbd is None or rel > stbd[0]:
+                stbd = (rel, dn, de)
+    if port is None:
+        return ((near.north_m, near.east_m),) * 2
+    return ((north_m + port[1], east_m + port[2]), (north_m + stbd[1], east_m + stbd[2]))
 
 
 def _number(raw: Any, where: str, positive: bool = False) -> float:

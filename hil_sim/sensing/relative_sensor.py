@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hil_sim.obstacles import Obstacle
+from hil_sim.obstacles import Obstacle, silhouette_ends
 from onboard.angles import wrap_pi_array
 from onboard.perception.hazard import HazardRecord
 from onboard.perception.record import NeighbourRecord
@@ -62,9 +62,12 @@ class RelativeSensorConfig:
     hull_radius_m: float = 0.6          # occluding disc of a neighbouring hull
     rate_hz: float = 10.0
     # Obstacles (sandbars, point hazards) are reported by the nearest point of
-    # their edge, within this range, with the same range and bearing noise; a
-    # sandbar is low and wide, so neither occlusion nor dropout hides it.
-    hazard_range_m: float = 15.0
+    # their edge and the two points where they end as seen from the boat (both
+    # within this range), with the same range and bearing noise; a sandbar is
+    # low and wide, so neither occlusion nor dropout hides it. The range is the
+    # tags' (range_max_m): a bar is far larger than a tag, and a boat must see
+    # where a bar of a few tens of metres ends to choose the same end as the others.
+    hazard_range_m: float = 30.0
 
 
 # One record as JSON, written directly: %.4f and %.3e parse back to exactly the
@@ -93,6 +96,14 @@ def boat_tag_id(boat_id: int) -> int:
     return BOAT_TAG_STRIDE * boat_id
 
 
+def _range_bearing(d_north_m: float, d_east_m: float, cos_h: float, sin_h: float) -> tuple[float, float]:
+    """Distance and body-frame bearing of a world NED offset, for a boat whose heading
+    has cosine cos_h and sine sin_h."""
+    x_body = cos_h * d_north_m + sin_h * d_east_m          # world NED -> body
+    y_body = -sin_h * d_north_m + cos_h * d_east_m
+    return math.hypot(d_north_m, d_east_m), math.atan2(y_body, x_body)
+
+
 @dataclass
 class RelativeSensor:
     """Observation records for every boat from the truth of all of them."""
@@ -112,8 +123,9 @@ class RelativeSensor:
                           heading_rad: np.ndarray, obstacles: tuple[Obstacle, ...]
                           ) -> dict[int, list[HazardRecord]]:
         """Per boat, the nearest edge point of every obstacle within hazard_range_m
-        that one of its cameras covers (or that the boat is on), body frame, noisy
-        in range and bearing as a neighbour's position."""
+        that one of its cameras covers (or that the boat is on), and where the
+        obstacle ends as the boat sees it (hil_sim/obstacles.py silhouette_ends),
+        body frame, each point noisy in range and bearing as a neighbour's position."""
         cfg = self.config
         capture_ms = round(time_s * 1000.0)
         out: dict[int, list[HazardRecord]] = {b: [] for b in boat_ids}
@@ -123,21 +135,27 @@ class RelativeSensor:
                 near = obstacle.nearest(float(north_m[i]), float(east_m[i]))
                 if near.distance_m > cfg.hazard_range_m:
                     continue
-                d_north, d_east = near.north_m - north_m[i], near.east_m - east_m[i]
-                x_body = cos_h * d_north + sin_h * d_east          # world NED -> body
-                y_body = -sin_h * d_north + cos_h * d_east
-                bearing = math.atan2(y_body, x_body)
+                _, bearing = _range_bearing(near.north_m - north_m[i], near.east_m - east_m[i], cos_h, sin_h)
                 if not near.inside and not any(
                         abs(math.remainder(bearing - math.radians(c.yaw_deg), 2 * math.pi))
                         <= math.radians(c.hfov_deg) / 2 for c in cfg.cameras):
                     continue
-                d = near.distance_m
-                r = d + (cfg.range_sigma_floor_m + cfg.range_sigma_per_m2 * d * d) * self._hazard_rng.standard_normal()
-                b = bearing + (cfg.bearing_sigma_rad + cfg.bearing_sigma_per_m_rad * d) * self._hazard_rng.standard_normal()
-                r = max(r, 0.0)
-                out[boat_id].append(HazardRecord(obstacle.obstacle_id, capture_ms, r * math.cos(b), r * math.sin(b),
-                                                 near.inside))
+                x, y = self._noisy_point(near.distance_m, bearing)
+                ends = silhouette_ends(obstacle, float(north_m[i]), float(east_m[i]), cfg.hazard_range_m)
+                if ends is not None:
+                    ends = tuple(self._noisy_point(*_range_bearing(n - north_m[i], e - east_m[i], cos_h, sin_h))
+                                 for n, e in ends)
+                out[boat_id].append(HazardRecord(obstacle.obstacle_id, capture_ms, x, y, near.inside, ends))
         return out
+
+    def _noisy_point(self, distance_m: float, bearing_rad: float) -> tuple[float, float]:
+        """A point seen at distance_m and bearing_rad, body frame, with the range and
+        bearing noise of a neighbour at that distance."""
+        cfg, d = self.config, distance_m
+        r = d + (cfg.range_sigma_floor_m + cfg.range_sigma_per_m2 * d * d) * self._hazard_rng.standard_normal()
+        b = bearing_rad + (cfg.bearing_sigma_rad + cfg.bearing_sigma_per_m_rad * d) * self._hazard_rng.standard_normal()
+        r = max(r, 0.0)
+        return r * math.cos(b), r * math.sin(b)
 
     def observe(self, time_s: float, boat_ids: list[int], north_m: np.ndarray, east_m: np.ndarray,
                 heading_rad: np.ndarray) -> dict[int, list[NeighbourRecord]]:

@@ -114,8 +114,8 @@ class FormationController:
         do), used only by the integral action and the search; None: neither.
         speed_mps: the boat's speed through the water along the bow (< 0: astern), for
         the search memory's dead reckoning; None counts as 0.
-        hazards: the obstacles' nearest edge points seen this step (records with
-        obstacle_id, x_fwd_m, y_stbd_m, inside; hazards.py)."""
+        hazards: the obstacles seen this step (records with obstacle_id, x_fwd_m,
+        y_stbd_m, inside and optionally ends; hazards.py)."""
         p = self.params
         self._hazards = clean_hazards(hazards) if hazards else ()
         seen = clean_observations(observations, self.gains.boat_id)
@@ -170,7 +170,8 @@ class FormationController:
         separation = separation_velocity(around, p)
         skirting = False
         if self._hazards:
-            velocity, skirting = self._skirt.limit(velocity, self._hazards, now_s)
+            seen_xy = {j: o.xy for j, o in around.seen.items()}
+            velocity, skirting = self._skirt.limit(velocity, self._hazards, now_s, seen_xy, self.gains.boat_id)
             push = hazard_push(self._hazards, p)
             separation = saturate((separation[0] + push[0], separation[1] + push[1]), p.escape_speed_mps)
         # The integral grows only in plain formation mode (held, or clear of the cones),

@@ -14,8 +14,9 @@ all big-endian. The header is a JSON object with at least `type` and
 - `observations`: neighbour records seen by the boat's sensing at one instant,
   header `records`: list of {tag_id, x_fwd_m, y_stbd_m, cov_m2: [xx, xy, yy]}
   in the boat's body frame (x forward, y starboard).
-  Optional `hazards`: list of {obstacle_id, x_fwd_m, y_stbd_m, inside}, the
-  nearest edge point of each obstacle in range (hazard.py).
+  Optional `hazards`: list of {obstacle_id, x_fwd_m, y_stbd_m, inside, ends},
+  the nearest edge point of each obstacle in range and (optional) where it ends
+  to port and to starboard (hazard.py).
 - `frame`: one camera image: header `camera` (name), `width`, `height`,
   `encoding` ("gray8"), `intrinsics` {fx, fy, cx, cy, dist: [...]}, `mount`
   {x_m, y_m, z_m, yaw_rad, pitch_rad, roll_rad} on the body; payload = pixels.

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from hil_sim.metrics import obstacle_figures
-from hil_sim.obstacles import Hazard, ObstacleError, Sandbar, nearest_obstacle_distance_m, obstacles_from_list
+from hil_sim.obstacles import (Hazard, ObstacleError, Sandbar, nearest_obstacle_distance_m, obstacles_from_list,
+                               silhouette_ends)
 from hil_sim.scenario import ScenarioError, load_scenario
 from hil_sim.sensing.relative_sensor import (RelativeSensor, RelativeSensorConfig, observations_header_json)
 from onboard.perception.hazard import hazards_from_packet
@@ -71,6 +72,29 @@ def test_sandbar_scenario_starts_no_boat_near_the_bar_and_moves_it_with_the_worl
     assert (moved.obstacles[1].north_m, moved.obstacles[1].east_m) == (-9.0 + 100.0, -15.0 - 50.0)
 
 
+def test_the_silhouette_ends_where_the_bar_ends_to_port_and_starboard_within_range():
+    # from the north of its middle, facing it (south), the east end is to port
+    port, stbd = silhouette_ends(BAR, 9.0, 0.0, 30.0)
+    assert port == pytest.approx((6.0, 14.0)) and stbd == pytest.approx((6.0, -14.0))
+    # from the south the near corners are the southern ones, and west is to port
+    assert np.allclose(silhouette_ends(BAR, 0.0, 2.0, 30.0), ((3.0, -14.0), (3.0, 14.0)))
+    # beyond the range the outline is cut where it leaves the range circle
+    port, stbd = silhouette_ends(BAR, 9.0, 0.0, 10.0)
+    assert port == pytest.approx((6.0, math.sqrt(91.0))) and stbd == pytest.approx((6.0, -math.sqrt(91.0)))
+    # off its east end, looking west along it: the far corners bound it
+    port, stbd = silhouette_ends(BAR, 4.5, 20.0, 60.0)
+    assert port == pytest.approx((3.0, 14.0)) and stbd == pytest.approx((6.0, 14.0))
+    # on it, or out of range: no extent
+    assert silhouette_ends(BAR, 4.5, 0.0, 30.0) is None and silhouette_ends(BAR, 40.0, 0.0, 30.0) is None
+    # a rock's extent is where the lines from the place touch it
+    rock = Hazard(2, 0.0, 0.0, 1.0)
+    port, stbd = silhouette_ends(rock, 0.0, 5.0, 30.0)
+    for n, e in (port, stbd):
+        assert math.hypot(n, e) == pytest.approx(1.0)
+        assert abs(n) == pytest.approx(math.sqrt(24.0) / 5.0, abs=0.05)   # the tangent point's, on the 24-gon
+    assert port[0] < 0.0 < stbd[0]          # facing west, port is south
+
+
 def test_sensor_reports_the_nearest_edge_in_the_body_frame_within_range():
     sensor = RelativeSensor(RelativeSensorConfig(range_sigma_floor_m=0.0, range_sigma_per_m2=0.0,
                                                  bearing_sigma_rad=0.0, bearing_sigma_per_m_rad=0.0), seed=3)
@@ -82,8 +106,12 @@ def test_sensor_reports_the_nearest_edge_in_the_body_frame_within_range():
     assert (h.obstacle_id, h.capture_ms, h.inside) == (1, 1500, False)
     assert (h.x_fwd_m, h.y_stbd_m) == pytest.approx((0.0, 4.0), abs=1e-9)
     assert out[2] == []                                     # 33 m away: beyond hazard_range_m
+    # and where it ends: facing the bar (to starboard), the end on the left is the
+    # north-east corner, ahead; the other is the north-west corner, astern
+    assert np.allclose(h.ends, ((14.0, 4.0), (-14.0, 4.0)), atol=1e-9)
     (on_it,) = out[3]
     assert on_it.inside and (on_it.x_fwd_m, on_it.y_stbd_m) == pytest.approx((1.0, 0.0), abs=1e-9)
+    assert on_it.ends is None
 
 
 def test_obstacles_leave_the_neighbour_records_as_they_were():
@@ -106,6 +134,7 @@ def test_hazards_ride_in_the_observations_packet_only_when_there_are_some():
     back, problems = hazards_from_packet(header, offset_ms=100)
     assert problems == [] and len(back) == 1
     assert back[0].capture_ms == 2100 and back[0].x_fwd_m == pytest.approx(hazards[0].x_fwd_m, abs=1e-4)
+    assert np.allclose(back[0].ends, hazards[0].ends, atol=1e-4)
 
 
 def test_obstacle_metrics_count_contact_onsets_and_the_smallest_gap():

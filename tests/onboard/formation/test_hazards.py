@@ -3,11 +3,14 @@ push out of the clearance, and the controller with and without obstacles."""
 import math
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
+from hil_sim.obstacles import Sandbar, silhouette_ends
 from onboard.formation.controller import FormationController
-from onboard.formation.hazards import (HazardSkirt, approach_limit_mps, clean_hazards, hazard_push,
-                                       with_hazard_cones)
+from onboard.formation.hazards import (HazardSkirt, approach_limit_mps, behind, clean_hazards, hazard_push,
+                                       way_round, with_hazard_cones)
+from onboard.formation.metrics import formation_error
 from onboard.formation.params import ControlParams, agent_gains
 from onboard.perception.hazard import HazardRecord
 
@@ -131,3 +134,100 @@ def test_the_controller_is_unchanged_without_obstacles_and_backs_off_one(design_
     vx, vy = cmd.velocity_body
     towards = vx * math.cos(direction) + vy * math.sin(direction)
     assert towards < 0.0                                    # it backs off instead
+
+
+# The sandbar scenario's bar, 28 m long and 3 m wide (north 3-6 m, east -14..14 m),
+# seen by boats that all face north (body x = north, y = east), as the sensor
+# reports it without noise.
+BAR = Sandbar(1, ((3.0, -14.0), (6.0, -14.0), (6.0, 14.0), (3.0, 14.0)))
+
+
+def bar_seen_from(n, e, range_m=30.0):
+    near = BAR.nearest(n, e)
+    ends = silhouette_ends(BAR, n, e, range_m)
+    ends = None if ends is None else tuple((en - n, ee - e) for en, ee in ends)
+    return HazardRecord(1, 0, near.north_m - n, near.east_m - e, near.inside, ends)
+
+
+def test_a_boat_beyond_the_obstacle_is_behind_its_extent_and_one_beside_it_is_not():
+    (h,) = clean_hazards([bar_seen_from(9.0, 0.0)])
+    assert behind(h, (-9.0, 1.0))           # south of the bar, within its span
+    assert not behind(h, (-1.0, 2.0))       # on this side
+    assert not behind(h, (-4.0, 24.0))      # beside the bar's east end
+    (no_extent,) = hazard(-3.0, 0.0)
+    assert not behind(no_extent, (-9.0, 1.0))
+
+
+def test_the_side_with_fewer_boats_goes_round_the_end_nearer_the_others_and_the_rest_wait():
+    # boat 2 north of the bar, boats 1 and 4 south of it, east of the middle
+    (north,) = clean_hazards([bar_seen_from(9.0, 0.0)])
+    seen_from_north = {1: (-9.0, 6.0), 4: (-9.5, 9.0)}
+    side = way_round(north, seen_from_north, own_id=2)
+    assert side == -1.0                      # facing the bar (south), the east end is to port
+    (south,) = clean_hazards([bar_seen_from(0.0, 3.0)])
+    assert way_round(south, {2: (9.0, -3.0), 4: (-0.5, 3.0)}, own_id=1) == 0.0
+    # nobody beyond: no rule
+    assert way_round(north, {5: (1.0, 3.0)}, own_id=2) is None
+    # a tie: the side without the lowest id goes round
+    assert way_round(north, {1: (-9.0, 3.0), 3: (0.0, 3.0), 4: (-9.0, 6.0)}, own_id=2) != 0.0
+    assert way_round(south, {2: (9.0, -3.0), 3: (9.0, 0.0), 4: (-0.5, 3.0)}, own_id=1) == 0.0
+
+
+def test_the_going_side_skirts_to_the_chosen_end_even_at_a_glance_and_the_waiting_side_as_before():
+    (north,) = clean_hazards([bar_seen_from(6.0 + P.hazard_clearance_m, 0.0)])
+    into, glancing = (-1.0, 0.05), (-0.6, -0.8)
+    # the waiting side (boats 2 and 3 north, 1 south) does what it did without the rule
+    waiting = {1: (-9.0, 0.0), 3: (0.0, 3.0)}
+    for k, v in enumerate((into, glancing)):
+        assert HazardSkirt(P).limit(v, (north,), k, waiting, own_id=2) == HazardSkirt(P).limit(v, (north,), k)
+    # boat 2 alone north of three, east of the middle: it goes round the east end
+    # (its port, facing the bar), against the law's starboard pull ...
+    others = {1: (-9.0, 8.0), 4: (-9.0, 11.0), 5: (-9.0, 5.0)}
+    skirt = HazardSkirt(P)
+    (vx, vy), skirting = skirt.limit(into, (north,), 0.0, others, own_id=2)
+    assert skirting and vy > 0.95
+    # ... and keeps going when the law, pulled back past the foot of its target, glances
+    # at the bar: without the rule the cut would take it back west
+    (vx, vy), skirting = skirt.limit(glancing, (north,), 1.0, others, own_id=2)
+    assert skirting and vy > 0.95
+    (_, vy_plain), plain_skirting = HazardSkirt(P).limit(glancing, (north,), 1.0)
+    assert not plain_skirting and vy_plain < 0.0
+    # with the others near the middle, every boat on that side takes the starboard end
+    middle = {1: (-9.0, 1.0), 4: (-9.0, 2.0), 5: (-9.0, -1.0)}
+    assert way_round(north, middle, own_id=2) == 1.0
+
+
+def test_bad_ends_count_as_an_unknown_extent():
+    bad = SimpleNamespace(obstacle_id=1, x_fwd_m=-3.0, y_stbd_m=0.0, inside=False,
+                          ends=((1.0, float("inf")), (2.0, 3.0)))
+    assert clean_hazards([bad])[0].ends is None
+    odd = SimpleNamespace(obstacle_id=1, x_fwd_m=-3.0, y_stbd_m=0.0, inside=False, ends="west")
+    assert clean_hazards([odd])[0].ends is None
+
+
+def test_a_raft_gathered_across_a_bar_ends_on_one_side_of_it(design_for):
+    """Holonomic points, three north and three south of the bar, held at the
+    clearance by it: the formation's place lies across the bar. They agree on a side
+    and the raft forms beside the bar, every hull clear of it."""
+    design = design_for("raft-2x3")
+    params = ControlParams()
+    start = {2: (9.0, -2.8), 3: (9.1, -0.7), 6: (8.8, 1.9), 1: (-0.5, -2.4), 4: (-2.1, 0.6), 5: (-0.9, 3.8)}
+    pos = {i: list(p) for i, p in start.items()}
+    boats = {i: FormationController(agent_gains(design, i), params) for i in pos}
+    gap = math.inf
+    for k in range(int(300.0 / 0.1)):
+        t = k * 0.1
+        moves = {}
+        for i, ctl in boats.items():
+            seen = {j: (q[0] - pos[i][0], q[1] - pos[i][1]) for j, q in pos.items() if j != i}
+            command = ctl.step(seen, t, 0.0, 0.0, [bar_seen_from(*pos[i])])
+            moves[i] = command.velocity_body
+        for i, (vn, ve) in moves.items():
+            pos[i][0] += vn * 0.1
+            pos[i][1] += ve * 0.1
+            gap = min(gap, BAR.nearest(*pos[i]).signed_distance_m)
+    sides = {i: "north" if p[0] > 6.0 else "south" if p[0] < 3.0 else "beside" for i, p in pos.items()}
+    assert len(set(sides.values())) == 1, sides
+    ne = np.array([pos[i] for i in sorted(pos)])
+    assert formation_error(ne, design.shape).e_f_m < 0.1
+    assert gap > 1.0

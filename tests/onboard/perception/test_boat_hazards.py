@@ -41,3 +41,23 @@ def test_table_keeps_the_newest_per_obstacle_ages_them_out_and_turns_them():
     # the boat turned 90 deg to starboard: what was dead ahead is now to port
     assert (turned[0].x_fwd_m, turned[0].y_stbd_m) == pytest.approx((0.0, -4.0))
     assert table.fresh(1.6, 0.5) == ()
+
+
+def test_the_obstacles_ends_are_read_checked_and_turned_with_the_boat():
+    header = {"time_boot_ms": 1000, "hazards": [
+        {"obstacle_id": 1, "x_fwd_m": 4.0, "y_stbd_m": 0.0, "ends": [[4.0, -3.0], [4.0, 5.0]]},
+        {"obstacle_id": 2, "x_fwd_m": 1.0, "y_stbd_m": 0.0, "ends": [[1.0, 2.0]]},
+        {"obstacle_id": 3, "x_fwd_m": 1.0, "y_stbd_m": 0.0, "ends": [[1.0, 2.0], [1.0, "inf"]]}]}
+    good, problems = hazards_from_packet(header)
+    assert good == [HazardRecord(1, 1000, 4.0, 0.0, False, ((4.0, -3.0), (4.0, 5.0)))]
+    assert [p.split(":")[0] for p in problems] == ["hazard 1", "hazard 2"] and "ends is" in problems[0]
+    assert good[0].to_wire()["ends"] == [[4.0, -3.0], [4.0, 5.0]]
+    assert "ends" not in HazardRecord(1, 0, 1.0, 0.0).to_wire()
+    table = HazardTable()
+    table.update(good)
+    history = AttitudeHistory(5000)
+    history.add(1000, 0.0, 0.0, 0.0)
+    history.add(1300, 0.0, 0.0, math.pi / 2)
+    (turned,) = table.fresh(1.3, 0.5, math.pi / 2, history)
+    # a quarter turn to starboard: ahead goes to port, port goes astern
+    assert [pytest.approx(end) for end in ((-3.0, -4.0), (5.0, -4.0))] == list(turned.ends)

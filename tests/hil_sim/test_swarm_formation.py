@@ -48,3 +48,14 @@ def test_sandbar_raft_forms_beside_the_bar_without_touching_it(tmp_path):
     assert metrics["min_obstacle_distance_m"] > 0.5
     ticks = [line for line in (tmp_path / "boat-1.jsonl").read_text().splitlines() if '"hazard_body_m"' in line]
     assert ticks, "boat 1 never saw the sandbar"
+
+
+@pytest.mark.slow
+def test_sandbar_raft_gathered_across_the_bar_ends_on_one_side(tmp_path):
+    """Seed 5: three boats start north of the bar and three south, and each group
+    is held at the clearance towards the others; they agree which side goes round
+    (onboard/formation/hazards.py) and the raft forms on one side."""
+    metrics = run_swarm("sandbar", tmp_path, 19950, "--seed", "5")
+    assert metrics["ended_by"] == "converged"
+    assert_converged(metrics)
+    assert metrics["obstacle_contacts"] == 0

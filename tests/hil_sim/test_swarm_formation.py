@@ -38,24 +38,26 @@ def test_no_gps_rotated_compasses_and_a_shifted_world_change_nothing(tmp_path):
     _assert_plots(tmp_path / "run")
 
 
-def test_sandbar_raft_forms_beside_the_bar_without_touching_it(tmp_path):
-    """Seed 10: all six boats' straight paths to where they gather cross the sandbar;
-    the raft forms beside it and no hull touches the bar, the rock or another hull."""
-    metrics = run_swarm("sandbar", tmp_path, 19850, "--seed", "10")
+def _assert_beside_the_bar(metrics, out):
     assert metrics["scenario"] == "sandbar" and metrics["ended_by"] == "converged"
     assert_converged(metrics)
     assert metrics["obstacle_contacts"] == 0
     assert metrics["min_obstacle_distance_m"] > 0.5
-    ticks = [line for line in (tmp_path / "boat-1.jsonl").read_text().splitlines() if '"hazard_body_m"' in line]
+    ticks = [line for line in (out / "boat-1.jsonl").read_text().splitlines() if '"hazard_body_m"' in line]
     assert ticks, "boat 1 never saw the sandbar"
 
 
-@pytest.mark.slow
-def test_sandbar_raft_gathered_across_the_bar_ends_on_one_side(tmp_path):
+def test_sandbar_raft_gathered_across_the_bar_forms_on_one_side_without_touching_it(tmp_path):
     """Seed 5: three boats start north of the bar and three south, and each group
     is held at the clearance towards the others; they agree which side goes round
-    (onboard/formation/hazards.py) and the raft forms on one side."""
-    metrics = run_swarm("sandbar", tmp_path, 19950, "--seed", "5")
-    assert metrics["ended_by"] == "converged"
-    assert_converged(metrics)
-    assert metrics["obstacle_contacts"] == 0
+    (onboard/formation/hazards.py), the raft forms beside the bar and no hull
+    touches the bar, the rock or another hull."""
+    metrics = run_swarm("sandbar", tmp_path, 19850, "--seed", "5")
+    _assert_beside_the_bar(metrics, tmp_path)
+
+
+@pytest.mark.slow
+def test_sandbar_raft_forms_beside_the_bar_when_every_straight_path_crosses_it(tmp_path):
+    """Seed 10: all six boats' straight paths to where they gather cross the sandbar."""
+    metrics = run_swarm("sandbar", tmp_path, 19950, "--seed", "10")
+    _assert_beside_the_bar(metrics, tmp_path)

@@ -47,8 +47,8 @@ def fault_argument(text: str):
 
 FAULT_HELP = ("inject a fault over a window of scenario time (repeatable): KIND:BOAT:START_S:END_S"
               "[:KEY=VALUE,...] with KIND link_drop, gps_loss, camera_blackout, fog (visibility_m=M) or thruster "
-              "(pod=N, mode=dead|stuck|weak, value=X); END_S empty or 'end' = until the run ends "
-              "(docs/faults.md)")
+              "(pod=N, mode=dead|stuck|weak, value=X); END_S empty or 'end' = until the run ends; "
+              "disable:BOAT:START_S stops a bay for good (docs/faults.md)")
 
 
 def swarm_sizes(text: str) -> list[int]:

@@ -17,6 +17,10 @@ Kinds:
   thruster         pod `pod` (1 = the first thruster of the boat model) is `dead`
                    (no thrust), `stuck` at command `value`, or `weak` (thrust times
                    `value`)
+  disable          the bay is out of service for good: its process stops (the swarm
+                   launcher kills it and does not start it again) and nothing reaches
+                   its autopilot any more, whose failsafe stops the pods; the hull
+                   drifts with wind and current. It has no end.
 """
 from __future__ import annotations
 
@@ -24,7 +28,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
-KINDS = ("link_drop", "gps_loss", "thruster", "camera_blackout", "fog")
+KINDS = ("link_drop", "gps_loss", "thruster", "camera_blackout", "fog", "disable")
+# Kinds that cut every MAVLink byte between the boat process and its autopilot.
+LINK_CUT_KINDS = ("link_drop", "disable")
 THRUSTER_MODES = ("dead", "stuck", "weak")
 
 
@@ -94,6 +100,9 @@ def fault_from_mapping(data: Any, where: str = "fault") -> Fault:
     end_s = _number(data, "end_s", where, math.inf)
     if not math.isfinite(start_s) or start_s < 0:
         raise FaultError(f"{_at(where, 'start_s')}: expected a time >= 0, got {data['start_s']!r}")
+    if kind == "disable" and not math.isinf(end_s):
+        raise FaultError(f"{_at(where, 'end_s')}: a disabled bay stays disabled (leave end_s out), "
+                         f"got {end_s:g}")
     if end_s <= start_s:
         raise FaultError(f"{_at(where, 'end_s')}: must be after start_s ({start_s:g}), got {end_s:g}")
     known = {"kind", "boat", "start_s", "end_s"}
@@ -133,12 +142,13 @@ def _scalar(text: str) -> Any:
 
 
 def fault_from_text(text: str) -> Fault:
-    """`KIND:BOAT:START_S:END_S[:KEY=VALUE,...]` (END_S empty or `end`: never ends)."""
+    """`KIND:BOAT:START_S:END_S[:KEY=VALUE,...]` (END_S empty or `end`: never ends);
+    `KIND:BOAT:START_S` for a fault that never ends (`disable:3:40`)."""
     parts = text.split(":")
-    if len(parts) not in (4, 5):
-        raise FaultError(f"--fault {text!r}: expected KIND:BOAT:START_S:END_S[:KEY=VALUE,...]")
+    if len(parts) not in (3, 4, 5):
+        raise FaultError(f"--fault {text!r}: expected KIND:BOAT:START_S[:END_S[:KEY=VALUE,...]]")
     data: dict[str, Any] = {"kind": parts[0], "boat": _scalar(parts[1]), "start_s": _scalar(parts[2]),
-                            "end_s": _scalar(parts[3]) if parts[3] else "end"}
+                            "end_s": _scalar(parts[3]) if len(parts) > 3 and parts[3] else "end"}
     if len(parts) == 5 and parts[4]:
         for item in parts[4].split(","):
             key, sep, value = item.partition("=")
@@ -155,6 +165,15 @@ def fault_text(fault: Fault) -> str:
     text = f"{fault.kind}:{fault.boat}:{fault.start_s!r}:{end}"
     return text + (":" + ",".join(f"{k}={v!r}" if not isinstance(v, str) else f"{k}={v}"
                                   for k, v in extra.items()) if extra else "")
+
+
+def disabled_bays(faults: Iterable[Fault]) -> dict[int, float]:
+    """Boat id -> when it is disabled (the earliest disable fault of each boat)."""
+    out: dict[int, float] = {}
+    for fault in faults:
+        if fault.kind == "disable":
+            out[fault.boat] = min(out.get(fault.boat, math.inf), fault.start_s)
+    return out
 
 
 def faults_from_list(data: Any, boat_ids: Iterable[int], where: str = "faults") -> tuple[Fault, ...]:

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from hil_sim.autopilot import AutopilotEmulator
-from hil_sim.faults import Fault, FaultSchedule, thruster_commands_with_faults
+from hil_sim.faults import LINK_CUT_KINDS, Fault, FaultSchedule, thruster_commands_with_faults
 from hil_sim.physics.environment import Environment, environment_config_from_mapping
 from hil_sim.physics.thrusters import pwm_to_command
 from hil_sim.physics.vessel import Vessel
@@ -331,14 +331,17 @@ class SimRunner:
         (the thruster and camera faults act where their commands and frames pass)."""
         faults = self.faults.active(boat.boat_id, now_s)
         kinds = {f.kind for f in faults}
-        if self.faults.boat_has(boat.boat_id, "link_drop"):
-            if self._link_dropped(boat) and "link_drop" not in kinds and not boat.attached:
+        if any(self.faults.boat_has(boat.boat_id, kind) for kind in LINK_CUT_KINDS):
+            # a disabled bay's process has stopped: from the autopilot's side that is
+            # a link cut for good (its RC override times out and the pods stop)
+            cut = not kinds.isdisjoint(LINK_CUT_KINDS)
+            if self._link_dropped(boat) and not cut and not boat.attached:
                 # the link is back and its process is alive: wait for it again, so
                 # the steps after the drop do not depend on how fast it reconnects
                 boat.attached, boat.missed_steps = True, 0
                 if self.log:
                     self.log.event("boat_attached", now_s, boat=boat.boat_id, reason="its link is back")
-            boat.autopilot.set_link_down("link_drop" in kinds)
+            boat.autopilot.set_link_down(cut)
         if self.faults.boat_has(boat.boat_id, "gps_loss"):
             boat.autopilot.set_gps_lost("gps_loss" in kinds)
         boat.faults_now = faults
@@ -359,7 +362,7 @@ class SimRunner:
         return min(fogs) if fogs else None
 
     def _link_dropped(self, boat: SimBoat) -> bool:
-        return any(f.kind == "link_drop" for f in boat.faults_now)
+        return any(f.kind in LINK_CUT_KINDS for f in boat.faults_now)
 
     def _apply_serial_outage(self, boat: SimBoat, now_s: float) -> None:
         windows = self.serial_outages.get(boat.boat_id)

@@ -6,7 +6,10 @@ the emulated autopilots), waits for the run to end or for Ctrl-C, stops every
 process cleanly, then writes DIR/metrics.json and the plots from the logs.
 `--kill-boat BOAT:AT_S` SIGKILLs a boat's process once the simulator's log has
 reached AT_S and starts it again at once with the same config, as systemd's
-Restart= would (its log appends a new run; metrics.json lists the kills).
+Restart= would (its log appends a new run; metrics.json lists the kills). A
+`disable` fault (the scenario's or `--fault disable:BOAT:START_S`) SIGKILLs the
+boat's process at START_S and does not start it again (metrics.json lists it under
+`boats_disabled`).
 
 Files in DIR:
   boat-<i>.yaml      the config each boat process was started with
@@ -34,7 +37,7 @@ from dataclasses import replace
 
 import yaml
 
-from hil_sim.faults import FaultError, check_boats, fault_text
+from hil_sim.faults import FaultError, check_boats, disabled_bays, fault_text
 from hil_sim.scenario import (Scenario, ScenarioError, autopilot_port, deep_merge, load_scenario,
                               with_fidelity)
 from onboard.cli import require_extra
@@ -310,8 +313,12 @@ def swarm_command(args: argparse.Namespace) -> int:
             _yield_to_simulator(process.pid)
         return process
 
-    kills = list(kills_wanted)
+    # (sim time, boat id, started again?): the kills, and the disabled bays' stops
+    stops_wanted = [(at_s, boat_id, True) for boat_id, at_s in kills_wanted]
+    stops_wanted += [(at_s, boat_id, False) for boat_id, at_s in disabled_bays(scenario.faults).items()]
+    kills = sorted(stops_wanted, key=lambda k: k[0])
     killed: list[dict[str, Any]] = []
+    disabled: list[dict[str, Any]] = []
     try:
         for spec in scenario.boats:
             boats.append((spec.boat_id, start_boat(spec.boat_id, "w")))
@@ -319,18 +326,26 @@ def swarm_command(args: argparse.Namespace) -> int:
         boats_started_wall = last_sample_wall = time.monotonic()
         while sim.poll() is None:
             now_sim_s = _sim_time_s(out_dir / "sim.jsonl") if kills else None
-            while kills and now_sim_s is not None and now_sim_s >= kills[0][1]:
-                # SIGKILL, then start it again at once, as systemd's Restart= would
-                boat_id, _ = kills.pop(0)
+            while kills and now_sim_s is not None and now_sim_s >= kills[0][0]:
+                # SIGKILL, then (a kill, not a disabled bay) start it again at once, as
+                # systemd's Restart= would
+                _, boat_id, restart = kills.pop(0)
                 index = [b for b, _ in boats].index(boat_id)
                 process = boats[index][1]
+                if process.poll() is not None:
+                    continue             # already stopped for good
                 boat_cpu_before[boat_id] = boat_cpu_s.get(boat_id, 0.0)
                 process.kill()
                 process.wait()
-                killed.append({"boat": boat_id, "at_sim_s": now_sim_s, "wall_s": round(time.time(), 3)})
+                (killed if restart else disabled).append({"boat": boat_id, "at_sim_s": now_sim_s,
+                                                          "wall_s": round(time.time(), 3)})
+                if not restart:
+                    reported_dead.add(boat_id)      # its exit is the fault's, not news
                 print(f"\nscarab swarm: killed boat {boat_id} (SIGKILL) at sim {now_sim_s:.1f} s; "
-                      "restarting it", file=sys.stderr, flush=True)
-                boats[index] = (boat_id, start_boat(boat_id, "a"))
+                      + ("restarting it" if restart else "disabled: not restarting it"),
+                      file=sys.stderr, flush=True)
+                if restart:
+                    boats[index] = (boat_id, start_boat(boat_id, "a"))
             # once the scenario has started, the boats' CPU is their control work,
             # not their start-up: the baseline is the first sample after that
             taking_baseline = not boat_cpu_at_start and _scenario_started(out_dir / "sim.jsonl")
@@ -371,6 +386,8 @@ def swarm_command(args: argparse.Namespace) -> int:
         extra: dict[str, Any] = {"cpu_per_boat_pct": cpu_per_boat_pct}
         if kills_wanted:
             extra["boats_killed"] = killed
+        if disabled:
+            extra["boats_disabled"] = disabled
         metrics = write_metrics(scenario, out_dir, completed=not interrupted, extra=extra)
     except Exception as exc:
         print(f"scarab swarm: could not compute metrics: {exc}", file=sys.stderr)

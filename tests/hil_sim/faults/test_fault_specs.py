@@ -6,14 +6,14 @@ import pytest
 import yaml
 
 from hil_sim.faults import (Fault, FaultError, FaultSchedule, fault_from_mapping, fault_from_text,
-                            fault_text, faults_from_list, thruster_commands_with_faults)
+                            fault_text, faults_from_list, disabled_bays, thruster_commands_with_faults)
 from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path
 
 
 @pytest.mark.parametrize("text", ["link_drop:3:20:28", "gps_loss:1:10:end", "gps_loss:2:5:",
                                   "thruster:2:30::pod=2,mode=stuck,value=0.4",
                                   "thruster:1:0:60:mode=weak,value=0.25",
-                                  "fog:2:20:60:visibility_m=10.0", "camera_blackout:1:3:9"])
+                                  "fog:2:20:60:visibility_m=10.0", "camera_blackout:1:3:9", "disable:3:40"])
 def test_the_command_line_form_reads_back_to_the_same_fault(text):
     fault = fault_from_text(text)
     assert fault_from_text(fault_text(fault)) == fault
@@ -36,7 +36,8 @@ def test_a_fault_without_an_end_lasts_the_run():
     ("thruster:1:0::colour=red", "colour: unknown key for a thruster fault"),
     ("gps_loss:x:1:2", "boat: expected a boat id"),
     ("gps_loss:1:-1:2", "start_s: expected a time >= 0"),
-    ("gps_loss:1:2", "expected KIND:BOAT:START_S:END_S"),
+    ("gps_loss:1", "expected KIND:BOAT:START_S"),
+    ("disable:3:40:50", "end_s: a disabled bay stays disabled"),
 ])
 def test_a_bad_fault_is_refused_with_the_key_named(text, names):
     with pytest.raises(FaultError) as error:
@@ -79,3 +80,10 @@ def test_the_schedule_reports_each_start_and_end_once():
     assert seen == [0] * 10 + [1] * 10 + [0] * 10
     assert events == [("fault_start", 1.0, "gps_loss"), ("fault_end", 2.0, "gps_loss")]
     assert schedule.boat_has(1, "link_drop") and not schedule.boat_has(2, "link_drop")
+
+
+def test_a_disabled_bay_stays_disabled_from_its_start():
+    fault = fault_from_text("disable:3:40")
+    assert fault == Fault("disable", 3, 40.0) and fault_from_text("disable:3:40:end") == fault
+    assert fault.active(1e6) and not fault.active(39.99)
+    assert disabled_bays([fault, Fault("disable", 3, 20.0), Fault("link_drop", 2, 1.0, 2.0)]) == {3: 20.0}

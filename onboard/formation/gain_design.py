@@ -49,6 +49,7 @@ import numpy as np
 
 from onboard.config_reader import FileTextError, read_text_file
 from onboard.formation.shapes import Shape, ShapeError, load_shape, shape_from_dict
+from onboard.formation.spares import plan_slot_sets, slot_holders, sub_shape
 
 GAINS_FORMAT = "scarab-formation-gains"
 GAINS_VERSION = 1
@@ -73,12 +74,33 @@ class GainDesign:
     margin: float                # min eigenvalue of -A on the complement of span{z, 1}
     kernel_residual: float       # ||A [z/|z|, 1/sqrt(n)]||_F
     solver: dict[str, Any] = field(default_factory=dict)
+    # a shape with spares: the gains of each other set of filled slots its plan needs
+    # (slots named by the bays drawn there; the matrix in the shape's slot order)
+    plan: tuple[tuple[frozenset[int], np.ndarray], ...] = ()
 
     def row(self, boat_id: int) -> dict[int, complex]:
         """Non-zero off-diagonal gains of boat_id's row: neighbour id -> A_ij."""
         i = self.shape.index_of(boat_id)
         return {self.shape.ids[j]: complex(self.gains[i, j])
                 for j in np.flatnonzero(self.shape.adjacency[i])}
+
+    def with_out(self, disabled) -> "GainDesign | None":
+        """The design for the bays in `disabled` out of service: the filled slots'
+        shape, each slot named by the bay in it now (spares.py), with the plan's gains
+        for that set of slots; None when the plan has none (more bays out than it
+        covers)."""
+        holders = slot_holders(self.shape, disabled)
+        slots = frozenset(holders)
+        if slots == frozenset(self.shape.ids):
+            gains = self.gains
+        else:
+            gains = next((g for s, g in self.plan if s == slots), None)
+            if gains is None:
+                return None
+        shape = sub_shape(self.shape, holders)
+        return GainDesign(shape=shape, gains=gains, eigenvalues=np.linalg.eigvals(gains),
+                          margin=margin_of(gains, shape.coords),
+                          kernel_residual=kernel_residual(gains, shape.coords), solver=self.solver)
 
 
 # ---------------------------------------------------------------- checks
@@ -286,8 +308,49 @@ def design_gains(shape: Shape, solvers: tuple[str, ...] | None = None,
         info = {"name": name, "status": status, "solve_time_s": round(elapsed, 4),
                 "objective_t": t, "cvxpy_version": cp.__version__}
         return GainDesign(shape=shape, gains=gains, eigenvalues=eig, margin=margin,
-                          kernel_residual=residual, solver=info)
+                          kernel_residual=residual, solver=info,
+                          plan=_spare_plan(shape, solvers, min_margin) if shape.spares else ())
     raise GainDesignError(f"shape {shape.name!r}: no solver produced gains ({'; '.join(failures)})")
+
+
+def _spare_plan(shape: Shape, solvers, min_margin: float) -> tuple[tuple[frozenset[int], np.ndarray], ...]:
+    """The gains of every other set of filled slots the shape's spares plan needs."""
+    plan = []
+    for slots in plan_slot_sets(shape):
+        part = sub_shape(shape, {b: b for b in shape.ids}, slots)
+        try:
+            plan.append((slots, design_gains(part, solvers, min_margin).gains))
+        except GainDesignError as exc:
+            empty = sorted(set(shape.ids) - slots)
+            raise GainDesignError(f"shape {shape.name!r}: key 'spares': with slots {empty} empty: {exc}") from None
+    return tuple(plan)
+
+
+def _plan_to_list(design: GainDesign) -> list[dict[str, Any]]:
+    return [{"filled": [b for b in design.shape.ids if b in slots],
+             "gains": {"real": a.real.tolist(), "imag": a.imag.tolist()}} for slots, a in design.plan]
+
+
+def _plan_from_list(data: Any, shape: Shape, where: str) -> tuple[tuple[frozenset[int], np.ndarray], ...]:
+    """The gains file's `spare_plan`, each set checked like the main gains."""
+    needed = plan_slot_sets(shape)
+    if not isinstance(data, list):
+        raise GainDesignError(f"{where}: key 'spare_plan': expected a list (the shape has spares)")
+    plan = []
+    for k, entry in enumerate(data):
+        key = f"spare_plan[{k}]"
+        filled = entry.get("filled") if isinstance(entry, dict) else None
+        if not isinstance(filled, list) or not set(filled) <= set(shape.ids) or len(set(filled)) != len(filled):
+            raise GainDesignError(f"{where}: key '{key}.filled': expected a list of the shape's ids")
+        part = sub_shape(shape, {b: b for b in shape.ids}, filled)
+        gains = _complex_matrix(entry.get("gains"), part.n, where, f"{key}.gains")
+        _check_gains(gains, part, where, f"{key}.gains")
+        plan.append((frozenset(filled), gains))
+    missing = [sorted(set(shape.ids) - s) for s in needed if s not in {p for p, _ in plan}]
+    if missing:
+        raise GainDesignError(f"{where}: key 'spare_plan': no gains for slots {missing[0]} empty; "
+                              "design the gains again")
+    return tuple(plan)
 
 
 # ---------------------------------------------------------------- gains file
@@ -318,6 +381,7 @@ def gains_to_dict(design: GainDesign) -> dict[str, Any]:
         "margin": design.margin,
         "kernel_residual": design.kernel_residual,
         "solver": dict(design.solver),
+        **({"spare_plan": _plan_to_list(design)} if design.shape.spares else {}),
     }
 
 
@@ -332,22 +396,29 @@ def gains_from_dict(data: Any, where: str = "<gains>") -> GainDesign:
     except ShapeError as exc:
         raise GainDesignError(str(exc)) from None
     gains = _complex_matrix(data.get("gains"), shape.n, where, "gains")
+    residual = _check_gains(gains, shape, where, "gains")
+    eig = np.linalg.eigvals(gains)
+    eig = eig[np.argsort(-eig.real, kind="stable")]
+    plan = _plan_from_list(data.get("spare_plan"), shape, where) if shape.spares else ()
+    return GainDesign(shape=shape, gains=gains, eigenvalues=eig,
+                      margin=margin_of(gains, shape.coords), kernel_residual=residual,
+                      solver=dict(data.get("solver") or {}), plan=plan)
+
+
+def _check_gains(gains: np.ndarray, shape: Shape, where: str, key: str) -> float:
+    """Finite, zero off the graph, the shape in the kernel; the kernel residual."""
     if not np.all(np.isfinite(gains)):
-        raise GainDesignError(f"{where}: key 'gains': non-finite entries")
+        raise GainDesignError(f"{where}: key '{key}': non-finite entries")
     off_graph = ~(shape.adjacency | np.eye(shape.n, dtype=bool)) & (np.abs(gains) > 0)
     if off_graph.any():
         i, j = map(int, np.argwhere(off_graph)[0])
-        raise GainDesignError(f"{where}: key 'gains': A[{shape.ids[i]}, {shape.ids[j]}] is "
+        raise GainDesignError(f"{where}: key '{key}': A[{shape.ids[i]}, {shape.ids[j]}] is "
                               "non-zero but that boat does not sense the other")
     residual = kernel_residual(gains, shape.coords)
     if residual > MAX_KERNEL_RESIDUAL:
         raise GainDesignError(f"{where}: the gains do not hold the shape "
                               f"(kernel residual {residual:.1e} > {MAX_KERNEL_RESIDUAL:.0e})")
-    eig = np.linalg.eigvals(gains)
-    eig = eig[np.argsort(-eig.real, kind="stable")]
-    return GainDesign(shape=shape, gains=gains, eigenvalues=eig,
-                      margin=margin_of(gains, shape.coords), kernel_residual=residual,
-                      solver=dict(data.get("solver") or {}))
+    return residual
 
 
 def save_gains(path: str | Path, design: GainDesign) -> Path:
@@ -394,5 +465,10 @@ def design_command(shape_path: str, out_path: str | None = None) -> int:
     print(f"min eigenvalue (convergence margin) {design.margin:.4f}  "
           "(eigenvalues of -A off the kernel, the largest normalised to 1)")
     print(f"kernel residual ||A [z 1]|| {design.kernel_residual:.1e}")
+    if shape.spares:
+        margins = [margin_of(a, sub_shape(shape, {b: b for b in shape.ids}, slots).coords) for slots, a in design.plan]
+        print(f"spares {', '.join(map(str, shape.spares))}: {len(design.plan)} more gain set(s) for up to "
+              f"{shape.plan_disabled} bay(s) out"
+              + (f", margins {min(margins):.4f}-{max(margins):.4f}" if margins else ""))
     print(f"wrote {written}")
     return 0

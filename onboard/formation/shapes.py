@@ -26,6 +26,13 @@ Sensing graph (adjacency[i, j] True: boat i senses boat j), from the YAML
 Graphs are undirected (mutual sensing) unless `directed: true` (edges only);
 the Hermitian gain design needs mutual sensing and says so if it is missing.
 
+Optional `spares: {bays, fill_order, plan_disabled}`: `bays` are agents drawn at
+reserve places beside the shape proper, in the order they take free places;
+`fill_order` lists the places (by the id of the bay drawn there) in the order free
+ones are filled (default: the agents' order); the gains file carries gain sets
+for every way up to `plan_disabled` bays (default: as many as there are spares)
+can be out (onboard/formation/spares.py, docs/formation.md "Spares").
+
 Optional `loose_start: {scale, hold_s, ramp_s}`: for big, dense shapes the boats
 first aim at `scale` times the desired distances for hold_s seconds, then shrink
 to the real spacing over ramp_s (law.loose_scale; why: docs/formation.md, "Loose start").
@@ -65,6 +72,9 @@ class Shape:
     graph_spec: Mapping[str, Any] = field(default_factory=dict)
     source: str | None = None      # file it came from, for messages
     loose_start: Mapping[str, float] | None = None   # {scale, hold_s, ramp_s} or None
+    spares: tuple[int, ...] = ()      # spare bays, in the order they take free places
+    fill_order: tuple[int, ...] = ()  # the places (ids drawn there) in the order free ones are filled
+    plan_disabled: int = 0            # gain sets for up to this many bays out
 
     @property
     def n(self) -> int:
@@ -115,6 +125,8 @@ class Shape:
             "graph": {"type": "edges", "directed": not self.is_undirected(), "edges": edges},
             "generated_from": dict(self.graph_spec),
             **({"loose_start": dict(self.loose_start)} if self.loose_start else {}),
+            **({"spares": {"bays": list(self.spares), "fill_order": list(self.fill_order),
+                           "plan_disabled": self.plan_disabled}} if self.spares else {}),
         }
 
 
@@ -166,7 +178,8 @@ def visible_graph(coords: np.ndarray, range_: float, occlusion_radius: float) ->
 
 def make_shape(name: str, ids, coords, spacing_m: float, adjacency, description: str = "",
                graph_spec: Mapping[str, Any] | None = None, source: str | None = None,
-               loose_start: Mapping[str, float] | None = None) -> Shape:
+               loose_start: Mapping[str, float] | None = None,
+               spares: tuple[tuple[int, ...], tuple[int, ...], int] | None = None) -> Shape:
     """Validated Shape from arrays (used by the loader and by tests)."""
     where = source or name
     ids_t = tuple(int(b) for b in ids)
@@ -194,9 +207,11 @@ def make_shape(name: str, ids, coords, spacing_m: float, adjacency, description:
                                  "a shape needs distinct points")
     z.setflags(write=False)
     adj.setflags(write=False)
+    bays, order, plan = spares or ((), (), 0)
     return Shape(name=name, ids=ids_t, coords=z, spacing_m=float(spacing_m), adjacency=adj,
                  description=description, graph_spec=dict(graph_spec or {}), source=source,
-                 loose_start=dict(loose_start) if loose_start else None)
+                 loose_start=dict(loose_start) if loose_start else None,
+                 spares=tuple(bays), fill_order=tuple(order), plan_disabled=int(plan))
 
 
 def _number(value, where: str, key: str) -> float:
@@ -266,7 +281,7 @@ def shape_from_dict(data: Any, source: str = "<shape>") -> Shape:
     if not isinstance(data, Mapping):
         raise ShapeError(f"{where}: expected a mapping at the top level, got {type(data).__name__}")
     known = {"name", "description", "spacing_m", "agents", "graph", "generated_from",
-             "loose_start"}
+             "loose_start", "spares"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ShapeError(f"{where}: unknown keys {unknown} (known: {sorted(known)})")
@@ -310,7 +325,45 @@ def shape_from_dict(data: Any, source: str = "<shape>") -> Shape:
     adj = _build_graph(data.get("graph"), tuple(ids), z, where)
     spec = data.get("generated_from") or data.get("graph") or {"type": "complete"}
     loose = _loose_start(data.get("loose_start"), where)
-    return make_shape(name.strip(), ids, z, float(spacing), adj, description, spec, source, loose)
+    spares = _spares(data.get("spares"), tuple(ids), where)
+    return make_shape(name.strip(), ids, z, float(spacing), adj, description, spec, source, loose, spares)
+
+
+def _id_list(value: Any, where: str, key: str) -> list[int]:
+    if not isinstance(value, list) or any(isinstance(b, bool) or not isinstance(b, int) for b in value):
+        raise ShapeError(f"{where}: key '{key}': expected a list of boat ids, got {value!r}")
+    if len(set(value)) != len(value):
+        raise ShapeError(f"{where}: key '{key}': a boat id is listed twice: {value!r}")
+    return list(value)
+
+
+def _spares(spec: Any, ids: tuple[int, ...], where: str) -> tuple[tuple[int, ...], tuple[int, ...], int] | None:
+    """`spares: {bays, fill_order, plan_disabled}` checked against the agents."""
+    if spec is None:
+        return None
+    if not isinstance(spec, Mapping) or "bays" not in spec:
+        raise ShapeError(f"{where}: key 'spares': expected {{bays, fill_order, plan_disabled}}, got {spec!r}")
+    unknown = sorted(set(spec) - {"bays", "fill_order", "plan_disabled"})
+    if unknown:
+        raise ShapeError(f"{where}: key 'spares.{unknown[0]}': unknown key (known: bays, fill_order, "
+                         "plan_disabled)")
+    bays = _id_list(spec["bays"], where, "spares.bays")
+    missing = [b for b in bays if b not in ids]
+    if not bays or missing:
+        raise ShapeError(f"{where}: key 'spares.bays': expected agents' ids, "
+                         + (f"no agent {missing[0]}" if missing else "got an empty list"))
+    places = [b for b in ids if b not in bays]
+    if len(places) < 3:
+        raise ShapeError(f"{where}: key 'spares.bays': leaves {len(places)} places; a shape needs at least 3")
+    order = _id_list(spec.get("fill_order", places), where, "spares.fill_order")
+    if sorted(order) != sorted(places):
+        raise ShapeError(f"{where}: key 'spares.fill_order': expected every place once (the agents that "
+                         f"are not spares: {places}), got {order!r}")
+    plan = spec.get("plan_disabled", len(bays))
+    if isinstance(plan, bool) or not isinstance(plan, int) or not 0 <= plan <= len(ids) - 3:
+        raise ShapeError(f"{where}: key 'spares.plan_disabled': expected an integer 0..{len(ids) - 3}, "
+                         f"got {plan!r}")
+    return tuple(bays), tuple(order), plan
 
 
 def _loose_start(spec: Any, where: str) -> dict[str, float] | None:

@@ -7,7 +7,7 @@ from onboard.formation.gain_design import (GainDesignError, design_command, desi
                                            gains_to_dict, load_gains, save_gains)
 from onboard.formation.shapes import load_shape, make_shape, shipped_shape_names
 
-SHIPPED = ["raft-2x3", "x-5", "line", "wedge", "grid-3x3", "grid-5x5"]
+SHIPPED = ["raft-2x3", "x-5", "line", "wedge", "grid-3x3", "grid-5x5", "raft-2x3-spares"]
 
 
 @pytest.mark.parametrize("name", SHIPPED)

@@ -74,6 +74,12 @@ class FormationController:
         self._obstacles = ObstacleMemory(p.obstacle_hold_s)
         self._gridlock = Gridlock(self.escape_wait_s(), p.escape_duration_s)
 
+    def use_gains(self, gains: AgentGains) -> None:
+        """Another row for this boat (a spare took a place): the rest of the state is
+        kept; the row's sightings only for the boats still in it."""
+        self.gains = gains
+        self._row_seen_s = {j: t for j, t in self._row_seen_s.items() if j in gains.gains}
+
     def scale(self, now_s: float) -> float:
         """Distance scale of the loose start at now_s (1 when it is off or over)."""
         return loose_scale(self.params, self._started_s, now_s)

@@ -23,7 +23,9 @@ from onboard.formation.params import ControlParams, params_for_shape
 from onboard.formation.gain_design import GainDesign, GainDesignError, load_gains
 from onboard.formation.shapes import ShapeError
 from onboard.mission.base import Guidance, Mission, MissionCommandError, attitude_log_fields
+from onboard.formation.disabled import DisabledConfig
 from onboard.mission.formation_guidance import FormationGuidance, FormationStatus
+from onboard.mission.formation_spares import SpareSwitch
 from onboard.mission.sight import BlindConfig, SightWatch
 from onboard.perception.attitude_history import AttitudeHistory
 from onboard.perception.config import seen_through
@@ -47,6 +49,7 @@ class FormationConfig:
     neighbour_ids: tuple[int, ...]    # the boats this one senses in the design
     design: GainDesign = field(repr=False, compare=False, default=None)
     blind: BlindConfig = BlindConfig()   # what it does when it sees nobody (onboard/mission/sight.py)
+    spares: DisabledConfig = DisabledConfig()   # telling disabled bays (a shape with spares only)
 
 
 _WAYPOINT_KEYS = ("waypoints_ned_m", "speed_mps", "start_from_current_position", "guidance",
@@ -92,11 +95,12 @@ def read_formation_config(s: Section, boat_id: int) -> FormationConfig:
     except ValueError as exc:
         raise f.error("control", str(exc)) from None
     blind = read_dataclass(f.section("blind"), BlindConfig)
+    spares = read_dataclass(f.section("spares"), DisabledConfig)
     f.finish()
     s.finish()
     return FormationConfig(gains_file=gains_file, control_overrides=tuple(sorted(overrides.items())),
                            shape_name=shape.name, neighbour_ids=tuple(sorted(row)), design=design,
-                           blind=blind)
+                           blind=blind, spares=spares)
 
 
 class FormationMission(Mission):
@@ -121,6 +125,10 @@ class FormationMission(Mission):
         self.hazard_table = HazardTable()
         self.hazards: tuple = ()        # this tick's obstacles' edge points
         self.sight = SightWatch(self.cfg.blind)
+        self.spares: SpareSwitch | None = None
+        if self.design.shape.spares and self.cfg.spares.enabled:
+            self.spares = SpareSwitch(self.design, boat.boat_id, self.cfg.spares, self.guidance.params,
+                                      host.emit, lambda: getattr(host, "comms", None))
         keep_ms = max(_ATTITUDE_HISTORY_MIN_MS, int(round(4000 * boat.perception.max_age_s)))
         self.attitudes = AttitudeHistory(keep_ms)     # for the table and the camera pipeline
         self.front_end = None           # made at the first camera frame
@@ -180,7 +188,15 @@ class FormationMission(Mission):
         return self.host.telemetry.attitude_state()
 
     def step(self, attitude: AttitudeState, now_s: float, dt_s: float) -> Guidance:
-        self.status = status = self.guidance.step(attitude, self.seen, now_s, self.hazards)
+        hazards = self.hazards
+        if self.spares is not None:
+            design = self.spares.update(now_s, self.seen, attitude.heading_rad,
+                                        self.guidance.speed_through_water_mps,
+                                        self.guidance.controller.scale(now_s))
+            if design is not None:
+                self.guidance.use_design(design)
+            hazards = hazards + self.spares.hull_edges(self.seen, self.guidance.params.hazard_clearance_m)
+        self.status = status = self.guidance.step(attitude, self.seen, now_s, hazards)
         heading, speed = status.heading_cmd_rad, status.speed_cmd_mps
         if self.cfg.blind.enabled:
             ranges = [math.hypot(r.x_fwd_m, r.y_stbd_m) for r in self.seen.values()]
@@ -205,6 +221,8 @@ class FormationMission(Mission):
         )
         if self.front_end is not None:
             rec.update(frames=self._tick_frames, detect_ms=_r(self._tick_detect_ms, 2))
+        if self.spares is not None:
+            rec.update(bays_out=sorted(self.spares.out))
         if self.hazard_table.ever_seen:
             rec.update(hazard_body_m=[[h.obstacle_id, _r(h.x_fwd_m, 3), _r(h.y_stbd_m, 3)]
                                       for h in self.hazards])

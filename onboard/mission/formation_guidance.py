@@ -105,16 +105,26 @@ class FormationGuidance:
         self._last_demand_mps = demand
         return demand
 
+    @property
+    def speed_through_water_mps(self) -> float:
+        """The boat's speed through the water along the bow, as it knows it: the surge
+        model's estimate, or without one the speed last asked for."""
+        if self.surge is not None:
+            return self.surge.speed_mps
+        return 0.0 if self.last is None or self.last.mode in _IDLE_MODES else self.last.speed_mps
+
+    def use_design(self, design: GainDesign) -> None:
+        """Steer by another design of the same formation from now on (a spare took a
+        place): this boat's new row; the controller keeps its state."""
+        self.gains = agent_gains(design, self.boat_id)
+        self.controller.use_gains(self.gains)
+
     def step(self, attitude: AttitudeState, neighbours: Mapping[int, tuple[float, float]],
              now_s: float, hazards: tuple = ()) -> FormationStatus:
         """hazards: the obstacles' nearest edge points this tick, body frame now
         (onboard/perception/hazard.py)."""
-        # The boat's speed through the water for the search memory's dead reckoning: the
-        # surge model's estimate, or without one the speed last asked for.
-        if self.surge is not None:
-            speed_mps = self.surge.speed_mps
-        else:
-            speed_mps = 0.0 if self.last is None or self.last.mode in _IDLE_MODES else self.last.speed_mps
+        # for the search memory's dead reckoning
+        speed_mps = self.speed_through_water_mps
         command = self.controller.step(neighbours, now_s, attitude.heading_rad, speed_mps, hazards)
         self.last = command
         active = command.mode not in _IDLE_MODES

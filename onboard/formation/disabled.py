@@ -1,0 +1,210 @@
+"""Telling, from what one boat sees, that another bay is out of service. Pure.
+
+No message between boats is needed: each boat watches every bay of its formation
+and declares one disabled on its own (docs/formation.md, "Spares").
+
+**Under its own power.** At an instant, over the last `window_s`, a bay this boat
+sees is under its own power when either
+
+- it moves through the water at `power_speed_mps` or more: the length of its path
+  through the water over the window, in steps of `step_s`, over the window's
+  length. Its position through the water is where it is seen from here (body
+  frame, turned into the compass frame by this boat's heading) plus where this
+  boat is through the water (dead reckoned from the compass and the surge model's
+  speed). Current and the common part of the wind's set move both boats alike and
+  cancel, so a hull that only drifts with the water moves through it at about
+  nothing; the path (not the net displacement) counts a boat that turns or backs
+  and fills; the steps are long against the waves' rocking; or
+- it has nothing to answer: the formation law, run as that bay would run it on
+  what this boat sees of it and its neighbours in the design (the barycentric
+  and distance terms, which are rotation equivariant, so this boat's frame does as
+  well as its own: `asked_speeds_mps`), asks it for less than `answer_speed_mps`.
+  A bay the law asks to move that does not move through the water is not
+  answering the formation.
+
+**Declared.** A bay once seen with nothing to answer (so not while the formation is
+still gathering, when a live boat may wait out of its place) is declared disabled when it
+has not been under its own power for `declare_after_s` without a break (seen and
+not under its own power), or has not been seen for `unseen_after_s` although it is
+one of this boat's neighbours in the design (a neighbour is meant to be in view,
+but the live boats shuffle while a spare comes in, so that takes longer); another
+bay may be hidden by a hull in between, and its time neither runs nor restarts
+while it is out of sight. For `settle_s` after this boat's set of bays out
+changed, nothing counts towards a declaration: while a spare comes in, the live
+bays around the free place wait for it and are pushed off the disabled hull, so
+the law asks them to move and they do not, which is not a fault. A declared bay
+seen moving through the water at `power_speed_mps` for `recover_after_s` is in
+service again.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Iterable, Mapping, NamedTuple
+
+from onboard.config_reader import FieldError, setting
+from onboard.formation.law import formation_velocity
+from onboard.formation.params import AgentGains, ControlParams
+
+
+@dataclass(frozen=True, slots=True)
+class DisabledConfig:
+    """`mission.formation.spares:` (used only when the shape has spares)."""
+    enabled: bool = setting(True)
+    window_s: float = setting(4.0, gt=0)             # the speed through the water is over this
+    step_s: float = setting(1.0, gt=0)               # ... along its path in steps this long
+    power_speed_mps: float = setting(0.12, gt=0)     # this fast through the water is under power
+    answer_speed_mps: float = setting(0.15, gt=0)    # the law asking it for less: nothing to answer
+    declare_after_s: float = setting(12.0, gt=0)     # not under power this long: disabled
+    unseen_after_s: float = setting(40.0, gt=0)      # a neighbour not seen this long: disabled
+    settle_s: float = setting(30.0, ge=0)            # after a change of the bays out, no new counting this long
+    recover_after_s: float = setting(4.0, gt=0)      # a declared bay moving this long: back
+    hull_radius_m: float = setting(0.6, gt=0)        # a disabled hull is an obstacle this size ...
+    hull_clearance_m: float = setting(1.5, gt=0)     # ... kept this far off (hull to centre)
+
+    def __post_init__(self):
+        for name in ("declare_after_s", "unseen_after_s"):
+            if not getattr(self, name) > self.window_s:
+                raise FieldError(name, f"expected a number > window_s ({self.window_s:g}), "
+                                 f"got {getattr(self, name):g}")
+
+
+def under_own_power(speed_through_water_mps: float | None, asked_speed_mps: float | None,
+                    cfg: DisabledConfig) -> bool:
+    """The module's definition, on one sample (None: not known this tick)."""
+    if speed_through_water_mps is not None and speed_through_water_mps >= cfg.power_speed_mps:
+        return True
+    return asked_speed_mps is not None and asked_speed_mps < cfg.answer_speed_mps
+
+
+class _Seen(NamedTuple):
+    x_fwd_m: float
+    y_stbd_m: float
+
+
+def asked_speeds_mps(rows: Mapping[int, AgentGains], seen: Mapping[int, object], params: ControlParams,
+                     scale: float = 1.0) -> dict[int, float | None]:
+    """The speed the formation law asks of each bay seen, from what this boat sees.
+
+    rows: bay -> its row of the design; seen: bay -> its position from this boat
+    (records with x_fwd_m, y_stbd_m, body frame), this boat at the origin. The law's
+    barycentric and distance terms on the bay's neighbours as seen from here, taken
+    relative to the bay (law.formation_velocity, which re-balances the row over the
+    neighbours in view); None when fewer than two of them are seen."""
+    out: dict[int, float | None] = {}
+    for j, row in rows.items():
+        if j not in seen:
+            continue
+        xj, yj = seen[j].x_fwd_m, seen[j].y_stbd_m
+        around = {k: _Seen(seen[k].x_fwd_m - xj, seen[k].y_stbd_m - yj) for k in row.gains if k in seen}
+        if len(around) < 2:
+            out[j] = None
+            continue
+        (vx, vy), _ = formation_velocity(row, around, params, scale)
+        out[j] = math.hypot(vx, vy)
+    return out
+
+
+@dataclass
+class _Bay:
+    track: deque = field(default_factory=deque)     # (t_s, position through the water, compass frame)
+    armed: bool = False                             # seen with nothing to answer once
+    unpowered_s: float = 0.0                        # how long, without a break, seen and not under power
+    unseen_s: float = 0.0                           # how long, without a break, a neighbour not seen
+    last_s: float | None = None                     # the last tick that counted
+    moving_s: float = 0.0                           # a declared bay: how long it has moved
+
+
+@dataclass
+class DisabledWatch:
+    """Which bays this boat holds disabled, from tick to tick."""
+    cfg: DisabledConfig
+    own_id: int
+    disabled: set = field(default_factory=set)
+    _bays: dict = field(default_factory=dict)
+    _own_water: complex = 0j                         # this boat's dead reckoning through the water
+    _own_s: float | None = None
+    _settle_until_s: float = -math.inf
+
+    def settle(self, now_s: float) -> None:
+        """The set of bays out changed at now_s: nothing counts for settle_s."""
+        self._settle_until_s = now_s + self.cfg.settle_s
+
+    def speed_through_water_mps(self, bay: int) -> float | None:
+        """Path length through the water over the window, in steps of step_s, per second."""
+        track = self._bays[bay].track if bay in self._bays else ()
+        if len(track) < 2 or track[-1][0] - track[0][0] < 0.7 * self.cfg.window_s:
+            return None
+        path, (t_last, p_last) = 0.0, track[0]
+        for t, p in track:
+            if t - t_last >= self.cfg.step_s - 1e-9:
+                path += abs(p - p_last)
+                t_last, p_last = t, p
+        return path / (t_last - track[0][0]) if t_last > track[0][0] else None
+
+    def update(self, now_s: float, seen_compass: Mapping[int, complex], heading_rad: float,
+               speed_mps: float, asked: Mapping[int, float | None],
+               watched: Iterable[int], neighbours: Iterable[int]) -> list[tuple[str, int, str]]:
+        """One tick. seen_compass: bay -> its position from this boat, compass frame
+        (north' + i east', metres); heading_rad, speed_mps: this boat's compass
+        heading and speed through the water along the bow; asked: bay -> the speed
+        the law asks of it (asked_speeds_mps); watched: the bays of the
+        formation; neighbours: this boat's neighbours in the design now. Returns the
+        changes: ("disabled" | "back", bay, why)."""
+        cfg = self.cfg
+        if self._own_s is not None:
+            dt = now_s - self._own_s
+            if 0.0 < dt <= 1.0:
+                self._own_water += speed_mps * dt * complex(math.cos(heading_rad), math.sin(heading_rad))
+        self._own_s = now_s
+        neighbours = set(neighbours)
+        changes: list[tuple[str, int, str]] = []
+        for bay in watched:
+            if bay == self.own_id:
+                continue
+            state = self._bays.setdefault(bay, _Bay())
+            dt = 0.0 if state.last_s is None else min(max(now_s - state.last_s, 0.0), 1.0)
+            if bay in seen_compass:
+                state.track.append((now_s, self._own_water + seen_compass[bay]))
+                while now_s - state.track[0][0] > cfg.window_s:
+                    state.track.popleft()
+                speed = self.speed_through_water_mps(bay)
+                asked_mps = asked.get(bay)
+                powered = under_own_power(speed, asked_mps, cfg)
+                if asked_mps is not None and asked_mps < cfg.answer_speed_mps:
+                    state.armed = True
+                state.unseen_s = 0.0
+            else:
+                state.track.clear()
+                speed, powered = None, None
+                if bay not in neighbours:
+                    continue             # may be hidden behind a hull: its time waits
+            state.last_s = now_s
+            if bay in self.disabled:
+                moving = speed is not None and speed >= cfg.power_speed_mps
+                state.moving_s = state.moving_s + dt if moving else 0.0
+                if state.moving_s >= cfg.recover_after_s:
+                    self.disabled.discard(bay)
+                    state.unpowered_s = state.unseen_s = state.moving_s = 0.0
+                    changes.append(("back", bay, "moving through the water again"))
+                continue
+            if powered:
+                state.unpowered_s = 0.0
+                continue
+            if not state.armed:
+                continue
+            if now_s < self._settle_until_s:
+                state.unpowered_s = state.unseen_s = 0.0
+                continue
+            if powered is None:
+                state.unseen_s += dt
+            else:
+                state.unpowered_s += dt
+            if state.unpowered_s >= cfg.declare_after_s or state.unseen_s >= cfg.unseen_after_s:
+                why = (f"not under its own power for {state.unpowered_s:.1f} s"
+                       if state.unpowered_s >= cfg.declare_after_s else f"not seen for {state.unseen_s:.1f} s")
+                self.disabled.add(bay)
+                state.moving_s = 0.0
+                changes.append(("disabled", bay, why))
+        return changes

@@ -1,0 +1,110 @@
+"""The formation mission's spares: which bays this boat holds out of service, and
+the design it steers by for that (docs/formation.md, "Spares").
+
+Every tick it hands the boat's view (the bays seen, its heading and speed through
+the water) to its own `DisabledWatch` (onboard/formation/disabled.py); with the RF
+bus allowed it also tells the fleet what it declared and takes what the fleet
+declared (onboard/comms `notify_unit_disabled`, `disabled_units`). When the set of
+bays out changes, it picks the gain set the plan holds for it (`GainDesign.with_out`)
+and the guidance switches to it. A disabled hull still in view is handed to the law
+as an obstacle (its nearest edge, a circle of `hull_radius_m`), so the live boats
+keep clear of it and it drifts out of the formation. Only I/O-free bookkeeping
+here; the host gives the events and the bus.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, NamedTuple
+
+from onboard.formation.disabled import DisabledConfig, DisabledWatch, asked_speeds_mps
+from onboard.formation.frames import body_to_compass
+from onboard.formation.gain_design import GainDesign
+from onboard.formation.params import AgentGains, ControlParams, agent_gains
+from onboard.formation.spares import slot_holders
+
+
+class HullEdge(NamedTuple):
+    """A disabled hull as an obstacle record for the law (formation/hazards.py)."""
+    obstacle_id: int
+    x_fwd_m: float
+    y_stbd_m: float
+    inside: bool
+
+
+_ORIGIN = HullEdge(0, 0.0, 0.0, False)      # this boat, where it sees from
+
+
+class SpareSwitch:
+    def __init__(self, design: GainDesign, boat_id: int, cfg: DisabledConfig, params: ControlParams,
+                 emit: Callable[..., None], comms: Callable[[], Any]):
+        self.full = design
+        self.boat_id = boat_id
+        self.cfg = cfg
+        self.params = params
+        self.watch = DisabledWatch(cfg, boat_id)
+        self.out: frozenset[int] = frozenset()
+        self._emit = emit
+        self._comms = comms
+        self._use(design)
+
+    def _use(self, design: GainDesign) -> None:
+        self.current = design
+        self.rows: dict[int, AgentGains] = {b: agent_gains(design, b) for b in design.shape.ids}
+
+    def update(self, now_s: float, seen: dict, heading_rad: float, speed_mps: float,
+               scale: float = 1.0) -> GainDesign | None:
+        """This tick's view (the bays seen, body frame; this boat's compass heading and
+        speed through the water; the loose start's scale); the new design when the
+        bays out changed (else None)."""
+        compass = {j: body_to_compass((r.x_fwd_m, r.y_stbd_m), heading_rad) for j, r in seen.items()}
+        asked = asked_speeds_mps({j: g for j, g in self.rows.items() if j != self.boat_id},
+                                 {**seen, self.boat_id: _ORIGIN}, self.params, scale)
+        row = self.rows.get(self.boat_id)
+        comms = self._comms()
+        for change, bay, why in self.watch.update(now_s, compass, heading_rad, speed_mps, asked,
+                                                  self.full.shape.ids, () if row is None else row.gains):
+            disabled = change == "disabled"
+            self._emit("bay_disabled" if disabled else "bay_back",
+                       f"bay {bay} {'disabled' if disabled else 'back in service'}: {why}",
+                       bay=bay, reason=why)
+            if comms is not None:
+                comms.notify_unit_disabled(bay, disabled, why)
+        view = set(self.watch.disabled)
+        if comms is not None:
+            view |= set(comms.disabled_units())
+        view.discard(self.boat_id)
+        view &= set(self.full.shape.ids)
+        if frozenset(view) == self.out:
+            return None
+        self.watch.settle(now_s)
+        design = self.full.with_out(view)
+        if design is None:
+            self._emit("spares_exhausted", f"no gain set for bays {sorted(view)} out; keeping the last",
+                       out=sorted(view))
+            self.out = frozenset(view)
+            return None
+        self.out = frozenset(view)
+        self._use(design)
+        holders = slot_holders(self.full.shape, view)
+        self._emit("spares_switched", f"bays out {sorted(view)}: formation of {design.shape.n}, "
+                   + ", ".join(f"{bay} at {slot}" for slot, bay in holders.items() if slot != bay),
+                   out=sorted(view), holders=[[slot, bay] for slot, bay in holders.items()])
+        return design
+
+    def hull_edges(self, seen: dict, hazard_clearance_m: float) -> tuple[HullEdge, ...]:
+        """The disabled hulls in view as obstacles (ids below 0, off the obstacles' ids).
+        The law keeps hazard_clearance_m from an obstacle's edge; a hull is to be kept
+        hull_clearance_m off, so its edge is put the difference further out (or in)."""
+        edges = []
+        shift = self.cfg.hull_radius_m + self.cfg.hull_clearance_m - hazard_clearance_m
+        for bay in sorted(self.out):
+            record = seen.get(bay)
+            if record is None:
+                continue
+            x, y = record.x_fwd_m, record.y_stbd_m
+            d = math.hypot(x, y)
+            if not d > 0.0:
+                continue
+            k = (d - shift) / d
+            edges.append(HullEdge(-bay, x * k, y * k, d < self.cfg.hull_radius_m))
+        return tuple(edges)

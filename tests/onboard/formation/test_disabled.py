@@ -1,0 +1,120 @@
+"""Telling a disabled bay from what one boat sees (onboard/formation/disabled.py)."""
+import math
+
+import pytest
+
+from onboard.config_reader import FieldError
+from types import SimpleNamespace
+
+from onboard.formation.disabled import DisabledConfig, DisabledWatch, asked_speeds_mps, under_own_power
+from onboard.formation.gain_design import design_gains
+from onboard.formation.params import ControlParams, agent_gains
+from onboard.formation.shapes import load_shape
+
+CFG = DisabledConfig()
+
+
+def test_under_own_power_is_moving_through_the_water_or_having_nothing_to_answer():
+    assert under_own_power(0.3, 0.8, CFG)            # asked to move, moving
+    assert under_own_power(0.0, 0.05, CFG)           # nothing asked of it
+    assert not under_own_power(0.05, 0.6, CFG)       # asked to move, only drifting
+    assert not under_own_power(None, None, CFG)      # nothing known this tick
+    assert under_own_power(None, 0.1, CFG) and not under_own_power(0.1, None, CFG)
+
+
+def _records(offsets, turn=1 + 0j, moved=None):
+    """Bays seen at turn * their offsets (shape plane, m) from this boat, some moved."""
+    out = {}
+    for j, b in offsets.items():
+        c = turn * (b + (moved or {}).get(j, 0j))
+        out[j] = SimpleNamespace(x_fwd_m=c.real, y_stbd_m=-c.imag)
+    return out
+
+
+@pytest.fixture(scope="module")
+def raft():
+    return design_gains(load_shape("raft-2x3"))
+
+
+def test_the_law_asks_nothing_of_a_bay_in_its_place_whatever_this_boats_frame(raft):
+    params = ControlParams()
+    rows = {b: agent_gains(raft, b) for b in raft.shape.ids if b != 1}
+    z = raft.shape.positions_m
+    offsets = {b: complex(z[k] - z[0]) for k, b in enumerate(raft.shape.ids)}
+    turn = complex(math.cos(2.1), math.sin(2.1))
+    asked = asked_speeds_mps(rows, _records(offsets, turn), params)
+    assert set(asked) == {2, 3, 4, 5, 6} and max(asked.values()) < 1e-9
+    # bay 5 a metre off its place: the law asks it to go back, the same in any frame
+    off = asked_speeds_mps(rows, _records(offsets, turn, {5: 1.0}), params)
+    straight = asked_speeds_mps(rows, _records(offsets, 1 + 0j, {5: 1.0}), params)
+    assert off[5] > 0.3 and off[5] == pytest.approx(straight[5], rel=1e-9)
+    # fewer than two of its neighbours in view from here: not known
+    assert asked_speeds_mps(rows, {k: v for k, v in _records(offsets).items() if k in (1, 3)}, params)[3] is None
+
+
+def _run(watch, seconds, at, position, heading=0.0, speed=0.0, asked=None, neighbours=(2,), t0=0.0):
+    """Tick at 10 Hz; position(t) -> the bays seen, compass frame."""
+    changes = []
+    for k in range(int(seconds * 10)):
+        t = t0 + k / 10
+        seen = position(t)
+        changes += [(t, *c) for c in watch.update(t, seen, heading, speed, asked or {2: None}, [1, 2], neighbours)]
+    return changes
+
+
+def test_a_bay_that_drifts_with_the_water_is_declared_after_the_time_but_not_before_it_was_settled():
+    watch = DisabledWatch(CFG, own_id=1)
+    # both drift with the same current: the bay seen still, this boat not moving through the water
+    assert _run(watch, 30, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}) == []    # always asked to move
+    watch = DisabledWatch(CFG, own_id=1)
+    _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05})                 # nothing asked: armed
+    changes = _run(watch, CFG.declare_after_s + 5, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=1.0)
+    assert [c[1:3] for c in changes] == [("disabled", 2)]
+    assert changes[0][0] == pytest.approx(1.0 + CFG.declare_after_s, abs=0.15)
+    assert watch.disabled == {2}
+
+
+def test_this_boats_own_motion_through_the_water_is_allowed_for():
+    watch = DisabledWatch(CFG, own_id=1)
+    _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05})
+    # this boat goes north at 0.4 m/s through the water; the bay seen falling behind at
+    # 0.4 m/s is still in the water: not under power
+    changes = _run(watch, CFG.declare_after_s + 2, 0, lambda t: {2: 3 - 0.4 * (t - 1.0)}, speed=0.4,
+                   asked={2: 1.0}, t0=1.0)
+    assert [c[1:3] for c in changes] == [("disabled", 2)]
+    # the bay seen keeping pace with it is moving through the water: in service
+    watch = DisabledWatch(CFG, own_id=1)
+    _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05})
+    assert _run(watch, 20, 0, lambda t: {2: 3 + 0j}, speed=0.4, asked={2: 1.0}, t0=1.0) == []
+
+
+def test_a_neighbour_out_of_sight_is_declared_another_bay_waits():
+    watch = DisabledWatch(CFG, own_id=1)
+    _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05})
+    assert _run(watch, 60, 0, lambda t: {}, neighbours=(), t0=1.0) == []       # maybe hidden
+    changes = _run(watch, CFG.unseen_after_s + 2, 0, lambda t: {}, neighbours=(2,), t0=61.0)
+    assert [c[1:] for c in changes] == [("disabled", 2, f"not seen for {CFG.unseen_after_s:.1f} s")]
+
+
+def test_a_declared_bay_that_moves_again_is_back():
+    watch = DisabledWatch(CFG, own_id=1)
+    _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05})
+    _run(watch, CFG.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=1.0)
+    assert watch.disabled == {2}
+    t0 = CFG.declare_after_s + 2
+    changes = _run(watch, 10, 0, lambda t: {2: 3 + 0.3j * (t - t0)}, asked={2: 1.0}, t0=t0)
+    assert [c[1:3] for c in changes] == [("back", 2)] and watch.disabled == set()
+
+
+def test_the_config_needs_the_declaration_to_outlast_the_window():
+    with pytest.raises(FieldError):
+        DisabledConfig(window_s=5.0, declare_after_s=4.0)
+
+
+def test_nothing_counts_while_the_bays_out_settle():
+    watch = DisabledWatch(CFG, own_id=1)
+    _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05})
+    watch.settle(1.0)
+    changes = _run(watch, CFG.settle_s + CFG.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=1.0)
+    assert [c[1:3] for c in changes] == [("disabled", 2)]
+    assert changes[0][0] == pytest.approx(1.0 + CFG.settle_s + CFG.declare_after_s, abs=0.15)

@@ -34,7 +34,8 @@ changed, nothing counts towards a declaration: while a spare comes in, the live
 bays around the free place wait for it and are pushed off the disabled hull, so
 the law asks them to move and they do not, which is not a fault. A declared bay
 seen moving through the water at `power_speed_mps` for `recover_after_s` is in
-service again.
+service again, and so is one declared for being out of sight once it has been seen
+for `recover_after_s` (it is then judged on what is seen of it).
 """
 from __future__ import annotations
 
@@ -54,12 +55,12 @@ class DisabledConfig:
     enabled: bool = setting(True)
     window_s: float = setting(4.0, gt=0)             # the speed through the water is over this
     step_s: float = setting(1.0, gt=0)               # ... along its path in steps this long
-    power_speed_mps: float = setting(0.12, gt=0)     # this fast through the water is under power
+    power_speed_mps: float = setting(0.2, gt=0)      # this fast through the water is under power
     answer_speed_mps: float = setting(0.15, gt=0)    # the law asking it for less: nothing to answer
     declare_after_s: float = setting(12.0, gt=0)     # not under power this long: disabled
-    unseen_after_s: float = setting(40.0, gt=0)      # a neighbour not seen this long: disabled
+    unseen_after_s: float = setting(60.0, gt=0)      # a neighbour not seen this long: disabled
     settle_s: float = setting(30.0, ge=0)            # after a change of the bays out, no new counting this long
-    recover_after_s: float = setting(4.0, gt=0)      # a declared bay moving this long: back
+    recover_after_s: float = setting(6.0, gt=0)      # a declared bay moving (or, declared unseen, seen) this long: back
     hull_radius_m: float = setting(0.6, gt=0)        # a disabled hull is an obstacle this size ...
     hull_clearance_m: float = setting(1.5, gt=0)     # ... kept this far off (hull to centre)
 
@@ -113,7 +114,8 @@ class _Bay:
     unpowered_s: float = 0.0                        # how long, without a break, seen and not under power
     unseen_s: float = 0.0                           # how long, without a break, a neighbour not seen
     last_s: float | None = None                     # the last tick that counted
-    moving_s: float = 0.0                           # a declared bay: how long it has moved
+    moving_s: float = 0.0                           # a declared bay: how long it has moved (or been seen)
+    unseen_declared: bool = False                   # declared for being out of sight
 
 
 @dataclass
@@ -183,11 +185,12 @@ class DisabledWatch:
             state.last_s = now_s
             if bay in self.disabled:
                 moving = speed is not None and speed >= cfg.power_speed_mps
-                state.moving_s = state.moving_s + dt if moving else 0.0
+                back = moving or (state.unseen_declared and powered is not None)
+                state.moving_s = state.moving_s + dt if back else 0.0
                 if state.moving_s >= cfg.recover_after_s:
                     self.disabled.discard(bay)
                     state.unpowered_s = state.unseen_s = state.moving_s = 0.0
-                    changes.append(("back", bay, "moving through the water again"))
+                    changes.append(("back", bay, "moving through the water again" if moving else "seen again"))
                 continue
             if powered:
                 state.unpowered_s = 0.0
@@ -206,5 +209,6 @@ class DisabledWatch:
                        if state.unpowered_s >= cfg.declare_after_s else f"not seen for {state.unseen_s:.1f} s")
                 self.disabled.add(bay)
                 state.moving_s = 0.0
+                state.unseen_declared = state.unpowered_s < cfg.declare_after_s
                 changes.append(("disabled", bay, why))
         return changes

@@ -94,6 +94,10 @@ def test_a_neighbour_out_of_sight_is_declared_another_bay_waits():
     assert _run(watch, 60, 0, lambda t: {}, neighbours=(), t0=1.0) == []       # maybe hidden
     changes = _run(watch, CFG.unseen_after_s + 2, 0, lambda t: {}, neighbours=(2,), t0=61.0)
     assert [c[1:] for c in changes] == [("disabled", 2, f"not seen for {CFG.unseen_after_s:.1f} s")]
+    # declared out of sight, it is back once it has been seen for the recovery time
+    t0 = 63.0 + CFG.unseen_after_s
+    changes = _run(watch, CFG.recover_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=t0)
+    assert [c[1:] for c in changes] == [("back", 2, "seen again")]
 
 
 def test_a_declared_bay_that_moves_again_is_back():

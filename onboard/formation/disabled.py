@@ -33,8 +33,9 @@ while it is out of sight. For `settle_s` after this boat's set of bays out
 changed, nothing counts towards a declaration: while a spare comes in, the live
 bays around the free place wait for it and are pushed off the disabled hull, so
 the law asks them to move and they do not, which is not a fault. A declared bay
-seen moving through the water at `power_speed_mps` for `recover_after_s` is in
-service again, and so is one declared for being out of sight once it has been seen
+seen moving through the water at `recover_speed_mps` (more than `power_speed_mps`:
+a drifting hull seen from a boat whose own dead reckoning errs must not come back)
+for `recover_after_s` is in service again, and so is one declared for being out of sight once it has been seen
 for `recover_after_s` (it is then judged on what is seen of it).
 """
 from __future__ import annotations
@@ -55,16 +56,20 @@ class DisabledConfig:
     enabled: bool = setting(True)
     window_s: float = setting(4.0, gt=0)             # the speed through the water is over this
     step_s: float = setting(1.0, gt=0)               # ... along its path in steps this long
-    power_speed_mps: float = setting(0.2, gt=0)      # this fast through the water is under power
+    power_speed_mps: float = setting(0.12, gt=0)     # this fast through the water is under power
+    recover_speed_mps: float = setting(0.25, gt=0)   # a declared bay this fast is moving again
     answer_speed_mps: float = setting(0.15, gt=0)    # the law asking it for less: nothing to answer
     declare_after_s: float = setting(12.0, gt=0)     # not under power this long: disabled
     unseen_after_s: float = setting(60.0, gt=0)      # a neighbour not seen this long: disabled
-    settle_s: float = setting(30.0, ge=0)            # after a change of the bays out, no new counting this long
+    settle_s: float = setting(20.0, ge=0)            # after a change of the bays out, no new counting this long
     recover_after_s: float = setting(6.0, gt=0)      # a declared bay moving (or, declared unseen, seen) this long: back
     hull_radius_m: float = setting(0.6, gt=0)        # a disabled hull is an obstacle this size ...
     hull_clearance_m: float = setting(1.5, gt=0)     # ... kept this far off (hull to centre)
 
     def __post_init__(self):
+        if not self.recover_speed_mps >= self.power_speed_mps:
+            raise FieldError("recover_speed_mps", f"expected a number >= power_speed_mps "
+                             f"({self.power_speed_mps:g}), got {self.recover_speed_mps:g}")
         for name in ("declare_after_s", "unseen_after_s"):
             if not getattr(self, name) > self.window_s:
                 raise FieldError(name, f"expected a number > window_s ({self.window_s:g}), "
@@ -184,7 +189,7 @@ class DisabledWatch:
                     continue             # may be hidden behind a hull: its time waits
             state.last_s = now_s
             if bay in self.disabled:
-                moving = speed is not None and speed >= cfg.power_speed_mps
+                moving = speed is not None and speed >= cfg.recover_speed_mps
                 back = moving or (state.unseen_declared and powered is not None)
                 state.moving_s = state.moving_s + dt if back else 0.0
                 if state.moving_s >= cfg.recover_after_s:

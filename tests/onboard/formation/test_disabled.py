@@ -106,7 +106,7 @@ def test_a_declared_bay_that_moves_again_is_back():
     _run(watch, CFG.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=1.0)
     assert watch.disabled == {2}
     t0 = CFG.declare_after_s + 2
-    changes = _run(watch, 10, 0, lambda t: {2: 3 + 0.3j * (t - t0)}, asked={2: 1.0}, t0=t0)
+    changes = _run(watch, 10, 0, lambda t: {2: 3 + 0.4j * (t - t0)}, asked={2: 1.0}, t0=t0)
     assert [c[1:3] for c in changes] == [("back", 2)] and watch.disabled == set()
 
 

@@ -53,17 +53,43 @@ def formation_timeline(scenario: Scenario, steps: list[dict[str, Any]]):
     for record in steps:
         frame = frames.setdefault(record["t"], np.full((shape.n, 2), np.nan))
         frame[index[record["boat"]]] = (record["north_m"], record["east_m"])
+    scored = spares_scoring(scenario, shape) if shape.spares else None
     times, e_f, per_agent, positions = [], [], [], []
     for t in sorted(frames):
         frame = frames[t]
         if np.isnan(frame).any():
             continue            # a torn last step of a crashed run
-        error = formation_error(frame, shape)
+        if scored is None:
+            error = formation_error(frame, shape)
+            per_agent.append(error.per_agent_m)
+        else:
+            part = scored(t)
+            rows = [index[b] for b in part.ids]
+            error = formation_error(frame[rows], part)
+            row = np.full(shape.n, np.nan)
+            row[rows] = error.per_agent_m
+            per_agent.append(row)
         times.append(t)
         e_f.append(error.e_f_m)
-        per_agent.append(error.per_agent_m)
         positions.append(frame)
     return shape, times, e_f, per_agent, positions
+
+
+def spares_scoring(scenario: Scenario, shape):
+    """t -> the places filled at t (named by the bays in them) for a shape with spares,
+    the bays out being those the scenario has disabled by t."""
+    from hil_sim.faults import disabled_bays
+    from onboard.formation.spares import scored_shape
+
+    out = disabled_bays(scenario.faults)
+    cache: dict[frozenset, Any] = {}
+
+    def at(t: float):
+        key = frozenset(b for b, start_s in out.items() if start_s <= t)
+        if key not in cache:
+            cache[key] = scored_shape(shape, key)
+        return cache[key]
+    return at
 
 
 def formation_figures(scenario: Scenario, steps: list[dict[str, Any]]) -> dict[str, Any]:
@@ -174,6 +200,9 @@ def compute_metrics(scenario: Scenario, out_dir: Path, completed: bool = True) -
     if scenario.faults:
         from hil_sim.metrics_faults import fault_figures
         metrics.update(fault_figures(scenario, steps, out_dir))
+    if kind == "formation" and any(f.kind == "disable" for f in scenario.faults):
+        from hil_sim.metrics_spares import spares_figures
+        metrics.update(spares_figures(scenario, steps, out_dir))
     return metrics
 
 

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from hil_sim.faults import disabled_bays  # noqa: E402
 from hil_sim.path_geometry import locate_on_path  # noqa: E402
 from hil_sim.run_log import read_run_log  # noqa: E402
 from hil_sim.scenario import Scenario  # noqa: E402
@@ -74,11 +75,21 @@ def plot_track(scenario: Scenario, out_dir: Path) -> Path:
         outline = obstacle.outline_ned_m()
         ax.fill([e for _, e in outline], [n for n, _ in outline], color="#d8c08a", zorder=1,
                 label="obstacles" if k == 0 else None)
+    disabled = disabled_bays(scenario.faults)
     for index, (boat_id, track) in enumerate(sorted(tracks.items())):
         colour = BOAT_COLOURS[index % len(BOAT_COLOURS)]
-        ax.plot([r["east_m"] for r in track], [r["north_m"] for r in track], color=colour,
+        at_s = disabled.get(boat_id)
+        live = track if at_s is None else [r for r in track if r["t"] <= at_s]
+        ax.plot([r["east_m"] for r in live], [r["north_m"] for r in live], color=colour,
                 linewidth=2, label=f"boat {boat_id} track")
         ax.plot(track[0]["east_m"], track[0]["north_m"], "o", color=colour)
+        if at_s is not None and live:
+            # a disabled hull: where it stopped, and its drift from there
+            drift = [r for r in track if r["t"] >= at_s]
+            ax.plot([r["east_m"] for r in drift], [r["north_m"] for r in drift], ":", color=colour,
+                    linewidth=2, label=f"boat {boat_id} drifting, disabled at {at_s:g} s")
+            ax.plot(live[-1]["east_m"], live[-1]["north_m"], "X", color="red", markersize=11,
+                    markeredgecolor="black")
     ax.set_xlim(e_lo, e_hi)
     ax.set_ylim(n_lo, n_hi)
     ax.set_aspect("equal")
@@ -152,7 +163,7 @@ def plot_formation_errors(scenario: Scenario, out_dir: Path) -> Path:
 def plot_formation_snapshots(scenario: Scenario, out_dir: Path) -> Path:
     """The swarm at the start, halfway and at the end (the paper's Figures 1 and
     9), with sensed pairs and the desired shape fitted to the final positions."""
-    from hil_sim.metrics import DEFAULT_HULL_RADIUS_M, formation_timeline
+    from hil_sim.metrics import DEFAULT_HULL_RADIUS_M, formation_timeline, spares_scoring
     from onboard.formation.metrics import fit_shape, ne_to_plane
 
     steps, _ = read_run_log(out_dir / "sim.jsonl")
@@ -161,6 +172,7 @@ def plot_formation_snapshots(scenario: Scenario, out_dir: Path) -> Path:
     for record in steps:
         headings.setdefault(record["t"], {})[record["boat"]] = record["heading_rad"]
     hull_radius = float(scenario.metrics.get("hull_radius_m", DEFAULT_HULL_RADIUS_M))
+    disabled = disabled_bays(scenario.faults)
     picks = [0, len(times) // 2, len(times) - 1] if times else []
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.6))
     pairs = shape.sensed_pairs()
@@ -170,7 +182,10 @@ def plot_formation_snapshots(scenario: Scenario, out_dir: Path) -> Path:
         for i, j in pairs:
             ax.plot(frame[[i, j], 1], frame[[i, j], 0], color="#7f7f7f", linewidth=0.6, zorder=1)
         if label == "end":
-            fitted, _, _ = fit_shape(ne_to_plane(frame), shape.positions_m)
+            # a shape with spares: the places filled, by the bays in them
+            part = spares_scoring(scenario, shape)(times[pick]) if shape.spares else shape
+            rows = [shape.index_of(b) for b in part.ids]
+            fitted, _, _ = fit_shape(ne_to_plane(frame[rows]), part.positions_m)
             ax.plot(fitted.real, fitted.imag, "x", color="black", markersize=7, label="desired (fitted)")
         for k, boat_id in enumerate(shape.ids):
             north, east = frame[k]
@@ -180,6 +195,10 @@ def plot_formation_snapshots(scenario: Scenario, out_dir: Path) -> Path:
             ax.arrow(east, north, 1.2 * hull_radius * math.sin(heading), 1.2 * hull_radius * math.cos(heading),
                      head_width=0.25, color="black", zorder=3, length_includes_head=True)
             ax.annotate(str(boat_id), (east, north), fontsize=7, ha="center", va="center", zorder=4)
+            if disabled.get(boat_id, math.inf) <= times[pick]:
+                ax.plot(east, north, "X", color="red", markersize=12, markeredgecolor="black", zorder=5,
+                        label="disabled" if boat_id == min(b for b in disabled if disabled[b] <= times[pick])
+                        else None)
         ax.set_aspect("equal")
         ax.margins(0.15)
         ax.set_title(f"{label}: t = {times[pick]:.1f} s")

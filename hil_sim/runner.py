@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from hil_sim.autopilot import AutopilotEmulator
-from hil_sim.faults import LINK_CUT_KINDS, Fault, FaultSchedule, thruster_commands_with_faults
+from hil_sim.faults import LINK_CUT_KINDS, Fault, FaultSchedule, disabled_bays, thruster_commands_with_faults
 from hil_sim.physics.environment import Environment, environment_config_from_mapping
 from hil_sim.physics.thrusters import pwm_to_command
 from hil_sim.physics.vessel import Vessel
@@ -524,13 +524,22 @@ class SimRunner:
     def _formation_held(self) -> bool:
         """e_f (truth) below the scenario's tolerance for end.hold_s."""
         from onboard.formation.metrics import formation_error
+        from onboard.formation.spares import scored_shape
         if self._shape is None:
             from onboard.formation.shapes import load_shape
             self._shape = load_shape(self.scenario.fleet.shape)
             self._by_id = {b.boat_id: b for b in self.boats}
-        positions = [(self._by_id[i].truth.north_m, self._by_id[i].truth.east_m) for i in self._shape.ids]
+        shape = self._shape
+        if shape.spares:
+            # e_f on the places filled, once every bay to be disabled is
+            out = disabled_bays(self.faults.faults)
+            if any(at_s > self.sim_time_s for at_s in out.values()):
+                self._converged_steps = 0
+                return False
+            shape = scored_shape(shape, out)
+        positions = [(self._by_id[i].truth.north_m, self._by_id[i].truth.east_m) for i in shape.ids]
         tolerance = float(self.scenario.metrics.get("tolerance_m", 0.1))
-        if formation_error(positions, self._shape).e_f_m < tolerance:
+        if formation_error(positions, shape).e_f_m < tolerance:
             self._converged_steps += 1
         else:
             self._converged_steps = 0

@@ -99,6 +99,8 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = ()
     # what breaks, when (hil_sim/faults.py)
     faults: tuple[Fault, ...] = ()
+    # `rf_bus: true`: scarab swarm puts the boats on the loopback Zenoh bus, as --rf
+    rf_bus: bool = False
 
     @property
     def physics_dt_s(self) -> float:
@@ -281,6 +283,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
         faults = faults_from_list(top._get("faults", None, False), ids)
     except FaultError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
+    rf_bus = top.flag("rf_bus", False)
     top.finish()
     return Scenario(
         name=name, description=description, source_path=str(path),
@@ -288,7 +291,7 @@ def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
         physics_rate_hz=physics_rate_hz, control_period_s=control_period_s,
         home_lat_deg=home_lat, home_lon_deg=home_lon, home_alt_m=home_alt,
         environment=environment, boats=tuple(boats), end=end_condition, metrics=metrics,
-        sensing=sensing, fleet=fleet, cube=cube, obstacles=obstacles, faults=faults)
+        sensing=sensing, fleet=fleet, cube=cube, obstacles=obstacles, faults=faults, rf_bus=rf_bus)
 
 
 def _listed_boats(top: "_Reader", path: Path, shared_boat_config: dict[str, Any]) -> list[BoatSpec]:

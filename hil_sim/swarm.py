@@ -238,7 +238,7 @@ def swarm_command(args: argparse.Namespace) -> int:
         return 2
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rf = getattr(args, "rf", False)
+    rf = getattr(args, "rf", False) or scenario.rf_bus
     if rf:
         require_extra("rf")
     for stale in ("metrics.json", "sim.jsonl", "sim-summary.json", "shore-rf.yaml"):

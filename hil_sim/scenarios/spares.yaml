@@ -1,11 +1,10 @@
 # Eight bays for the six places of the 2x3 raft (raft-2x3's world): the raft forms with
-# the two spares at their reserve places beside it (shape raft-2x3-spares); bay 3 (the
-# corner beside spare 7) is disabled at 60 s and bay 2 (the middle of the same row) at
-# 90 s. Each boat tells on its own that they no longer move under their own power;
-# spare 7 takes place 3 and spare 8 place 2 (each sees the bay whose place it takes),
-# and the disabled hulls drift clear with wind and current while the live boats keep
-# off them. e_f is measured on the six places, filled by the bays in them. With --rf
-# (or rf_bus: true) the boats also tell each other over the bus.
+# the two spares at their reserve places beside it (shape raft-2x3-spares); bay 3 (a
+# corner beside spare 7) is disabled at 60 s and bay 6 (the corner beside spare 8) at
+# 90 s. Each boat tells on its own that they no longer move under their own power, the
+# spares 7 and 8 take places 3 and 6, and the disabled hulls drift clear with wind and current while the
+# live boats keep off them. e_f is measured on the six places, filled by the bays in
+# them. With --rf the boats also tell each other over the bus.
 name: spares
 description: Eight bays for the 2x3 raft; two are disabled mid-run, the spares take their places and the disabled hulls drift clear.
 seed: 1
@@ -31,7 +30,7 @@ sensing:
   fidelity: sensor
 faults:
   - {kind: disable, boat: 3, start_s: 60.0}
-  - {kind: disable, boat: 2, start_s: 90.0}
+  - {kind: disable, boat: 6, start_s: 90.0}
 boat_config:
   output_mode: steer_throttle
   # The formation tick runs at 10 Hz on ATTITUDE alone (no GPS): streams at 10 Hz

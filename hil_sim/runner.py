@@ -307,6 +307,8 @@ class SimRunner:
                                                              self.scenario.obstacles)
         deliver_at = self.sim_time_s + self.relative_sensor.config.latency_s - 1e-9
         for boat in self.boats:
+            if any(f.kind == "disable" for f in boat.faults_now):
+                continue             # its process has stopped: nothing would read them
             blind = self._blacked_out(boat)
             seen = [] if blind else records[boat.boat_id]
             near_hazards = [] if blind else hazards.get(boat.boat_id)

@@ -33,3 +33,5 @@ def test_without_rf_the_neighbours_of_a_disabled_bay_declare_it_on_their_own(tmp
     _stopped_as_the_fault_says(metrics)
     first = metrics["disabled"][0]
     assert first["declared_by"] >= 2 and 60 < first["declared_first_s"] < 90
+    # without the bus the run is a function of its seed: no records are left for a stopped boat
+    assert metrics["lockstep_timeouts"] == 0 and metrics["unconfirmed_sends"] == 0

@@ -32,6 +32,10 @@ decays as exp(-k t time)). Hermitian L needs mutual sensing (L_ji = conj L_ij).
 
 cvxpy is imported only inside `design_gains`: the boat loads a gains file and
 never needs the solver.
+
+Over 400 lines because a shape with spares adds its plan's gain sets (the same
+design on the filled slots, and their part of the gains file, checked on load as
+the main gains are): they share the design and its checks here.
 """
 from __future__ import annotations
 

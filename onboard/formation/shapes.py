@@ -33,12 +33,12 @@ ones are filled (default: the agents' order); the gains file carries gain sets
 for every way up to `plan_disabled` bays (default: as many as there are spares)
 can be out (onboard/formation/spares.py, docs/formation.md "Spares").
 
-(Over 400 lines with the spares block's checks: the loader's checks of every key
-stay together, each naming its key.)
-
 Optional `loose_start: {scale, hold_s, ramp_s}`: for big, dense shapes the boats
 first aim at `scale` times the desired distances for hold_s seconds, then shrink
 to the real spacing over ramp_s (law.loose_scale; why: docs/formation.md, "Loose start").
+
+Over 400 lines with the spares block's checks: the loader's checks of every key
+stay together, each naming its key.
 """
 from __future__ import annotations
 

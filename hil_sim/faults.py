@@ -21,6 +21,10 @@ Kinds:
   thruster         pod `pod` (1 = the first thruster of the boat model) is `dead`
                    (no thrust), `stuck` at command `value`, or `weak` (thrust times
                    `value`)
+  disable          the bay is out of service for good: its process stops (the swarm
+                   launcher kills it and does not start it again) and nothing reaches
+                   its autopilot any more, whose failsafe stops the pods; the hull
+                   drifts with wind and current. It has no end.
 """
 from __future__ import annotations
 
@@ -30,7 +34,9 @@ from typing import Any, Callable, Iterable, Protocol, Sequence
 
 from hil_sim.sensing.fog import fog_detection_range_m
 
-KINDS = ("link_drop", "link_delay", "gps_loss", "thruster", "camera_blackout", "fog")
+KINDS = ("link_drop", "link_delay", "gps_loss", "thruster", "camera_blackout", "fog", "disable")
+# Kinds that cut every MAVLink byte between the boat process and its autopilot.
+LINK_CUT_KINDS = ("link_drop", "disable")
 THRUSTER_MODES = ("dead", "stuck", "weak")
 # longer is a dropped link, which link_drop says better
 MAX_LINK_DELAY_MS = 60_000.0
@@ -105,6 +111,9 @@ def fault_from_mapping(data: Any, where: str = "fault") -> Fault:
     end_s = _number(data, "end_s", where, math.inf)
     if not math.isfinite(start_s) or start_s < 0:
         raise FaultError(f"{_at(where, 'start_s')}: expected a time >= 0, got {data['start_s']!r}")
+    if kind == "disable" and not math.isinf(end_s):
+        raise FaultError(f"{_at(where, 'end_s')}: a disabled bay stays disabled (leave end_s out), "
+                         f"got {end_s:g}")
     if end_s <= start_s:
         raise FaultError(f"{_at(where, 'end_s')}: must be after start_s ({start_s:g}), got {end_s:g}")
     known = {"kind", "boat", "start_s", "end_s"}
@@ -151,12 +160,13 @@ def _scalar(text: str) -> Any:
 
 
 def fault_from_text(text: str) -> Fault:
-    """`KIND:BOAT:START_S:END_S[:KEY=VALUE,...]` (END_S empty or `end`: never ends)."""
+    """`KIND:BOAT:START_S:END_S[:KEY=VALUE,...]` (END_S empty or `end`: never ends);
+    `KIND:BOAT:START_S` for a fault that never ends (`disable:3:40`)."""
     parts = text.split(":")
-    if len(parts) not in (4, 5):
-        raise FaultError(f"--fault {text!r}: expected KIND:BOAT:START_S:END_S[:KEY=VALUE,...]")
+    if len(parts) not in (3, 4, 5):
+        raise FaultError(f"--fault {text!r}: expected KIND:BOAT:START_S[:END_S[:KEY=VALUE,...]]")
     data: dict[str, Any] = {"kind": parts[0], "boat": _scalar(parts[1]), "start_s": _scalar(parts[2]),
-                            "end_s": _scalar(parts[3]) if parts[3] else "end"}
+                            "end_s": _scalar(parts[3]) if len(parts) > 3 and parts[3] else "end"}
     if len(parts) == 5 and parts[4]:
         for item in parts[4].split(","):
             key, sep, value = item.partition("=")
@@ -173,6 +183,15 @@ def fault_text(fault: Fault) -> str:
     text = f"{fault.kind}:{fault.boat}:{fault.start_s!r}:{end}"
     return text + (":" + ",".join(f"{k}={v!r}" if not isinstance(v, str) else f"{k}={v}"
                                   for k, v in extra.items()) if extra else "")
+
+
+def disabled_bays(faults: Iterable[Fault]) -> dict[int, float]:
+    """Boat id -> when it is disabled (the earliest disable fault of each boat)."""
+    out: dict[int, float] = {}
+    for fault in faults:
+        if fault.kind == "disable":
+            out[fault.boat] = min(out.get(fault.boat, math.inf), fault.start_s)
+    return out
 
 
 def faults_from_list(data: Any, boat_ids: Iterable[int], where: str = "faults",
@@ -244,8 +263,14 @@ class FaultState:
 
     @property
     def link_dropped(self) -> bool:
-        """Every MAVLink byte between the boat and its autopilot is lost."""
-        return bool(self._of("link_drop"))
+        """Every MAVLink byte between the boat and its autopilot is lost (a disabled
+        bay's process has stopped: from the autopilot's side, a link cut for good)."""
+        return any(f.kind in LINK_CUT_KINDS for f in self.faults)
+
+    @property
+    def disabled(self) -> bool:
+        """The bay is disabled: its process has stopped and its hull drifts."""
+        return bool(self._of("disable"))
 
     @property
     def link_delay_s(self) -> float:

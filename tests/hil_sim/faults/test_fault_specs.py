@@ -5,8 +5,9 @@ import math
 import pytest
 import yaml
 
-from hil_sim.faults import (Fault, FaultError, FaultSchedule, check_boats, fault_from_mapping,
-                            fault_from_text, fault_text, faults_from_list, thruster_commands_with_faults)
+from hil_sim.faults import (Fault, FaultError, FaultSchedule, check_boats, disabled_bays,
+                            fault_from_mapping, fault_from_text, fault_text, faults_from_list,
+                            thruster_commands_with_faults)
 from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path
 
 
@@ -14,7 +15,7 @@ from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path
                                   "thruster:2:30::pod=2,mode=stuck,value=0.4",
                                   "thruster:1:0:60:mode=weak,value=0.25",
                                   "fog:2:20:60:visibility_m=10.0", "camera_blackout:1:3:9",
-                                  "link_delay:1:20:60:delay_ms=300"])
+                                  "link_delay:1:20:60:delay_ms=300", "disable:3:40"])
 def test_the_command_line_form_reads_back_to_the_same_fault(text):
     fault = fault_from_text(text)
     assert fault_from_text(fault_text(fault)) == fault
@@ -37,10 +38,11 @@ def test_a_fault_without_an_end_lasts_the_run():
     ("thruster:1:0::colour=red", "colour: unknown key for a thruster fault"),
     ("gps_loss:x:1:2", "boat: expected a boat id"),
     ("gps_loss:1:-1:2", "start_s: expected a time >= 0"),
-    ("gps_loss:1:2", "expected KIND:BOAT:START_S:END_S"),
     ("link_delay:1:2:3", "delay_ms: missing"),
     ("link_delay:1:2:3:delay_ms=0", "delay_ms: expected a delay in (0, 60000] ms"),
     ("link_delay:1:2:3:delay_ms=1e6", "delay_ms: expected a delay in (0, 60000] ms"),
+    ("gps_loss:1", "expected KIND:BOAT:START_S"),
+    ("disable:3:40:50", "end_s: a disabled bay stays disabled"),
 ])
 def test_a_bad_fault_is_refused_with_the_key_named(text, names):
     with pytest.raises(FaultError) as error:
@@ -112,3 +114,12 @@ def test_the_state_of_a_boat_says_what_its_link_and_cameras_do():
     state = schedule.at(1, 0.5)
     assert state.sees([near, far]) == [near] and state.sees(None) is None
     assert FaultSchedule([Fault("camera_blackout", 1, 0.0)]).at(1, 1.0).sees([near]) == []
+
+
+def test_a_disabled_bay_stays_disabled_from_its_start():
+    fault = fault_from_text("disable:3:40")
+    assert fault == Fault("disable", 3, 40.0) and fault_from_text("disable:3:40:end") == fault
+    assert fault.active(1e6) and not fault.active(39.99)
+    assert disabled_bays([fault, Fault("disable", 3, 20.0), Fault("link_drop", 2, 1.0, 2.0)]) == {3: 20.0}
+    state = FaultSchedule([fault]).at(3, 41.0)
+    assert state.disabled and state.link_dropped and not FaultSchedule([fault]).at(3, 39.0).disabled

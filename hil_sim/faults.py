@@ -21,6 +21,9 @@ Kinds:
   thruster         pod `pod` (1 = the first thruster of the boat model) is `dead`
                    (no thrust), `stuck` at command `value`, or `weak` (thrust times
                    `value`)
+  gust             the wind on the boat's hull is the scenario's plus a gust of
+                   `speed_mps` from `direction_deg` (default: the scenario's mean
+                   wind direction)
 """
 from __future__ import annotations
 
@@ -30,10 +33,12 @@ from typing import Any, Callable, Iterable, Protocol, Sequence
 
 from hil_sim.sensing.fog import fog_detection_range_m
 
-KINDS = ("link_drop", "link_delay", "gps_loss", "thruster", "camera_blackout", "fog")
+KINDS = ("link_drop", "link_delay", "gps_loss", "thruster", "camera_blackout", "fog", "gust")
 THRUSTER_MODES = ("dead", "stuck", "weak")
 # longer is a dropped link, which link_drop says better
 MAX_LINK_DELAY_MS = 60_000.0
+# hurricane force is 33 m/s: a faster gust is a typo, not weather
+MAX_GUST_MPS = 40.0
 
 
 class FaultError(ValueError):
@@ -51,6 +56,8 @@ class Fault:
     value: float = 0.0           # thruster: the stuck command in [-1, 1] or the weak factor in [0, 1]
     visibility_m: float = math.inf   # fog: meteorological visibility
     delay_ms: float = 0.0        # link_delay: each way
+    speed_mps: float = 0.0       # gust: its air speed, added to the scenario's wind
+    direction_deg: float | None = None   # gust: where it blows from (None: the scenario's wind direction)
 
     def active(self, now_s: float) -> bool:
         return self.start_s <= now_s < self.end_s
@@ -65,6 +72,10 @@ class Fault:
             fields.update(visibility_m=self.visibility_m)
         elif self.kind == "link_delay":
             fields.update(delay_ms=self.delay_ms)
+        elif self.kind == "gust":
+            fields.update(speed_mps=self.speed_mps)
+            if self.direction_deg is not None:
+                fields.update(direction_deg=self.direction_deg)
         return fields
 
 
@@ -134,6 +145,19 @@ def fault_from_mapping(data: Any, where: str = "fault") -> Fault:
             raise FaultError(f"{_at(where, 'delay_ms')}: expected a delay in (0, {MAX_LINK_DELAY_MS:g}] ms, "
                              f"got {delay_ms:g}")
         fault = Fault(kind, boat, start_s, end_s, delay_ms=delay_ms)
+    elif kind == "gust":
+        known |= {"speed_mps", "direction_deg"}
+        speed_mps = _number(data, "speed_mps", where)
+        if not 0.0 < speed_mps <= MAX_GUST_MPS:
+            raise FaultError(f"{_at(where, 'speed_mps')}: expected a speed in (0, {MAX_GUST_MPS:g}] m/s, "
+                             f"got {speed_mps:g}")
+        direction_deg = None
+        if "direction_deg" in data:
+            direction_deg = _number(data, "direction_deg", where)
+            if not 0.0 <= direction_deg < 360.0:
+                raise FaultError(f"{_at(where, 'direction_deg')}: expected the direction it blows from "
+                                 f"in [0, 360) deg, got {direction_deg:g}")
+        fault = Fault(kind, boat, start_s, end_s, speed_mps=speed_mps, direction_deg=direction_deg)
     unknown = sorted(set(data) - known)
     if unknown:
         raise FaultError(f"{_at(where, unknown[0])}: unknown key for a {kind} fault (typo?); "
@@ -266,6 +290,12 @@ class FaultState:
     def fog_visibility_m(self) -> float:
         """The visibility of the thickest fog its cameras are in (inf: clear air)."""
         return min((f.visibility_m for f in self._of("fog")), default=math.inf)
+
+    @property
+    def gusts(self) -> tuple[tuple[float, float | None], ...]:
+        """(speed_mps, from_deg or None for the scenario's wind direction) of each gust
+        on its hull, added to the scenario's wind by Environment.gust_ned."""
+        return tuple((f.speed_mps, f.direction_deg) for f in self._of("gust"))
 
     def pod_commands(self, commands: Sequence[float]) -> list[float]:
         """What its pods do when the autopilot commands `commands`."""

@@ -256,9 +256,11 @@ class SimRunner:
         boat.thruster_commands = [
             pwm_to_command(pwm_us[ch - 1], *rng) if pwm_us[ch - 1] > 0 else 0.0
             for ch, rng in zip(boat.servo_channels, boat.servo_ranges)]
+        gust_ned_mps = None
         if boat.faults.faults:
             boat.thruster_commands = boat.faults.pod_commands(boat.thruster_commands)
-        boat.vessel.step(dt_s, boat.thruster_commands, self.environment, now_s)
+            gust_ned_mps = self.environment.gust_ned(boat.faults.gusts)
+        boat.vessel.step(dt_s, boat.thruster_commands, self.environment, now_s, gust_ned_mps=gust_ned_mps)
         boat.truth = boat.vessel.truth((step + 1) * dt_s)
 
     def _emit_instant(self) -> None:
@@ -617,7 +619,8 @@ class SimRunner:
                 self.sim_time_s, boat.boat_id, truth, boat.thruster_commands,
                 boat.autopilot.mode_name, boat.autopilot.armed, boat.attached,
                 current_ned_mps=self.environment.current_ned(truth.north_m, truth.east_m),
-                wind_ned_mps=self.environment.wind_ned(self.sim_time_s)))
+                wind_ned_mps=self.environment.wind_ned(self.sim_time_s,
+                                                       self.environment.gust_ned(boat.faults.gusts))))
 
     def _summary(self, sim_time_s: float, wall_time_s: float, ended_by: str,
                  startup_wall_s: float = 0.0) -> RunSummary:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -216,9 +216,10 @@ class Environment:
         return vn, ve, gnn, gne, gen, gee
 
     # --- wind ----------------------------------------------------------------------
-    def wind_ned(self, t_s: float) -> tuple[float, float]:
-        """Wind velocity (the air's motion, north_mps, east_mps) at time t_s."""
-        speed, towards = self._wind_speed_towards(t_s)
+    def wind_ned(self, t_s: float, gust_ned_mps: tuple[float, float] | None = None) -> tuple[float, float]:
+        """Wind velocity (the air's motion, north_mps, east_mps) at time t_s, with a
+        hull's own gust (gust_ned) added."""
+        speed, towards = self._wind_speed_towards(t_s, gust_ned_mps)
         return speed * math.cos(towards), speed * math.sin(towards)
 
     def wind_speed_from(self, t_s: float) -> tuple[float, float]:
@@ -226,7 +227,21 @@ class Environment:
         speed, towards = self._wind_speed_towards(t_s)
         return speed, wrap_pi(towards - math.pi)
 
-    def _wind_speed_towards(self, t_s: float) -> tuple[float, float]:
+    def gust_ned(self, gusts: Sequence[tuple[float, float | None]]) -> tuple[float, float] | None:
+        """The air velocity (north_mps, east_mps) of gusts (speed_mps, from_deg) laid
+        on one hull beyond the scenario's wind, from_deg None meaning the mean wind's
+        direction; None when there are none."""
+        if not gusts:
+            return None
+        north = east = 0.0
+        for speed_mps, from_deg in gusts:
+            towards = self._wind_towards_rad if from_deg is None else math.radians(from_deg) + math.pi
+            north += speed_mps * math.cos(towards)
+            east += speed_mps * math.sin(towards)
+        return north, east
+
+    def _wind_speed_towards(self, t_s: float, gust_ned_mps: tuple[float, float] | None = None
+                            ) -> tuple[float, float]:
         cfg = self.config
         speed = cfg.wind_speed_mps
         towards = self._wind_towards_rad
@@ -234,6 +249,10 @@ class Environment:
             speed = max(0.0, speed + self._gust.value(t_s))
         if cfg.gust_direction_std_deg > 0.0:
             towards += self._gust_dir.value(t_s)
+        if gust_ned_mps is not None:
+            north = speed * math.cos(towards) + gust_ned_mps[0]
+            east = speed * math.sin(towards) + gust_ned_mps[1]
+            return math.hypot(north, east), math.atan2(east, north)
         return speed, towards
 
     def wind_force(self, hull: HullModel, t_s: float, heading_rad: float,
@@ -386,17 +405,19 @@ class BoundEnvironment:
                 -self._wy * schi * sum_s,
                 -self._wn * schi * sum_h)
 
-    def wind_force(self, t_s: float, heading_rad: float, surge_mps: float,
-                   sway_mps: float) -> tuple[float, float, float]:
-        if not self._has_wind:
+    def wind_force(self, t_s: float, heading_rad: float, surge_mps: float, sway_mps: float,
+                   gust_ned_mps: tuple[float, float] | None = None) -> tuple[float, float, float]:
+        if not self._has_wind and gust_ned_mps is None:
             return 0.0, 0.0, 0.0
-        speed, towards = self.env._wind_speed_towards(t_s)
+        speed, towards = self.env._wind_speed_towards(t_s, gust_ned_mps)
         return wind_load(self.hull, speed, towards, heading_rad, surge_mps, sway_mps,
                          self.env.config.air_density_kgpm3)
 
     def forces(self, t_s: float, north_m: float, east_m: float, heading_rad: float,
-               surge_mps: float, sway_mps: float) -> tuple[float, float, float]:
-        wx, wy, wn = self.wind_force(t_s, heading_rad, surge_mps, sway_mps)
+               surge_mps: float, sway_mps: float, gust_ned_mps: tuple[float, float] | None = None
+               ) -> tuple[float, float, float]:
+        """Wind (with the hull's own gust, if any) plus wave load in body axes."""
+        wx, wy, wn = self.wind_force(t_s, heading_rad, surge_mps, sway_mps, gust_ned_mps)
         if not self._has_waves:
             return wx, wy, wn
         ax, ay, an = self.wave_force(t_s, north_m, east_m, heading_rad)

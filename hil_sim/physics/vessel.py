@@ -107,13 +107,15 @@ class Vessel:
         return self._decay
 
     def step(self, dt_s: float, thruster_commands: Sequence[float], env: Environment | None = None,
-             t_s: float = 0.0, pod_angles_rad: Sequence[float] | None = None) -> None:
+             t_s: float = 0.0, pod_angles_rad: Sequence[float] | None = None,
+             gust_ned_mps: tuple[float, float] | None = None) -> None:
         """Advance from t_s to t_s + dt_s with one RK4 step.
 
         thruster_commands: one normalized command in [-1, 1] per thruster, in the
         order of model.thrusters (clipped; NaN counts as 0). pod_angles_rad:
         commanded deflection of steerable pods (ignored for fixed thrusters).
-        env: None means still water and no wind.
+        env: None means still water and no wind. gust_ned_mps: air velocity
+        (north, east) this hull alone feels on top of env's wind (a gust fault).
         """
         thr = self._thr
         specs = self.model.thrusters
@@ -174,7 +176,7 @@ class Vessel:
                 self._bound = env.bind(self.model.hull)
                 self._bound_env = env
             bound = self._bound
-            ex, ey, en = bound.forces(t_s, pn, pe, psi, u, v)
+            ex, ey, en = bound.forces(t_s, pn, pe, psi, u, v, gust_ned_mps)
             cn, ce, grad = bound.current(pn, pe)
         else:
             ex = ey = en = 0.0

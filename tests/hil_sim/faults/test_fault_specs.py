@@ -14,7 +14,8 @@ from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path
                                   "thruster:2:30::pod=2,mode=stuck,value=0.4",
                                   "thruster:1:0:60:mode=weak,value=0.25",
                                   "fog:2:20:60:visibility_m=10.0", "camera_blackout:1:3:9",
-                                  "link_delay:1:20:60:delay_ms=300"])
+                                  "link_delay:1:20:60:delay_ms=300", "gust:1:20:40:speed_mps=8",
+                                  "gust:2:5::speed_mps=6.5,direction_deg=270"])
 def test_the_command_line_form_reads_back_to_the_same_fault(text):
     fault = fault_from_text(text)
     assert fault_from_text(fault_text(fault)) == fault
@@ -41,6 +42,13 @@ def test_a_fault_without_an_end_lasts_the_run():
     ("link_delay:1:2:3", "delay_ms: missing"),
     ("link_delay:1:2:3:delay_ms=0", "delay_ms: expected a delay in (0, 60000] ms"),
     ("link_delay:1:2:3:delay_ms=1e6", "delay_ms: expected a delay in (0, 60000] ms"),
+    ("gust:1:2:3", "speed_mps: missing"),
+    ("gust:1:2:3:speed_mps=0", "speed_mps: expected a speed in (0, 40] m/s"),
+    ("gust:1:2:3:speed_mps=100", "speed_mps: expected a speed in (0, 40] m/s"),
+    ("gust:1:2:3:speed_mps=fast", "speed_mps: expected a number"),
+    ("gust:1:2:3:speed_mps=8,direction_deg=360", "direction_deg: expected the direction it blows from"),
+    ("gust:1:2:3:speed_mps=8,direction_deg=east", "direction_deg: expected a number"),
+    ("gust:1:2:3:speed_mps=8,delay_ms=3", "delay_ms: unknown key for a gust fault"),
 ])
 def test_a_bad_fault_is_refused_with_the_key_named(text, names):
     with pytest.raises(FaultError) as error:

@@ -1,0 +1,72 @@
+"""A gust fault: one hull feels the scenario's wind plus the gust, and it is
+pushed further downwind than in the wind alone; the line bay is pushed off its
+line while the gust blows and takes the line up again after it."""
+import json
+import math
+
+import pytest
+from swarm_runs import run_swarm
+
+from hil_sim.faults import FaultSchedule, fault_from_text
+from hil_sim.physics import Environment, EnvironmentConfig, Vessel, load_boat_model
+
+DT = 0.02
+
+
+def _drift_west_m(gust_from_deg=None, gust_mps=0.0, seconds=30.0):
+    """How far a bay with its pods stopped drifts west in a 5 m/s easterly, with a
+    gust on it from 10 s to 20 s."""
+    env = Environment(EnvironmentConfig(wind_speed_mps=5.0, wind_from_deg=90.0))
+    schedule = FaultSchedule([fault_from_text(f"gust:1:10:20:speed_mps={gust_mps}"
+                                              + ("" if gust_from_deg is None else f",direction_deg={gust_from_deg}"))]
+                             if gust_mps else [])
+    vessel = Vessel(load_boat_model("bay"))
+    for k in range(int(seconds / DT)):
+        gust = env.gust_ned(schedule.at(1, k * DT).gusts)
+        vessel.step(DT, [0.0, 0.0], env, k * DT, gust_ned_mps=gust)
+    return -vessel.east_m, vessel
+
+
+def test_the_gust_adds_to_the_scenario_wind_on_that_hull_alone():
+    env = Environment(EnvironmentConfig(wind_speed_mps=5.0, wind_from_deg=90.0))
+    assert env.gust_ned(()) is None
+    along = env.gust_ned(((3.0, None),))              # from the wind's own direction: east
+    assert along[0] == pytest.approx(0.0, abs=1e-12) and along[1] == pytest.approx(-3.0)
+    north, east = env.wind_ned(1.0, along)
+    assert north == pytest.approx(0.0, abs=1e-12) and east == pytest.approx(-8.0)
+    north, east = env.wind_ned(1.0, env.gust_ned(((5.0, 0.0),)))   # from the north: across
+    assert (north, east) == pytest.approx((-5.0, -5.0))
+    assert env.wind_ned(1.0) == pytest.approx((0.0, -5.0), abs=1e-12)
+
+
+def test_the_hull_drifts_further_downwind_while_the_gust_blows():
+    calm_m, _ = _drift_west_m()
+    gusty_m, vessel = _drift_west_m(gust_mps=8.0)
+    assert gusty_m > calm_m + 1.0
+    # the gust's load is the wind's at 13 m/s: with the same drag, the drift speed
+    # during the gust is well over that in the 5 m/s wind alone
+    _, before = _drift_west_m(gust_mps=8.0, seconds=10.0)
+    _, during = _drift_west_m(gust_mps=8.0, seconds=20.0)
+    _, calm_during = _drift_west_m(seconds=20.0)
+    assert (before.east_m - during.east_m) > 1.5 * (before.east_m - calm_during.east_m)
+    # a gust from the north pushes it south as well
+    _, across = _drift_west_m(gust_from_deg=0.0, gust_mps=8.0)
+    assert across.north_m < -1.0 and abs(vessel.north_m) < 0.5
+
+
+def test_the_line_bay_is_pushed_off_by_a_gust_and_takes_the_line_up_again(tmp_path):
+    metrics = run_swarm("line", tmp_path, 21350, "--no-plots", "--duration", "45",
+                        "--fault", "gust:1:10:20:speed_mps=10")
+    assert metrics["lockstep_timeouts"] == 0
+    steps = [json.loads(line) for line in (tmp_path / "sim.jsonl").read_text().splitlines()
+             if line.startswith('{"t":')]
+    assert {"fault_start", "fault_end"} <= {json.loads(line).get("event") for line in
+                                           (tmp_path / "sim.jsonl").read_text().splitlines()}
+    wind = {round(s["t"], 1): s["wind_ned_mps"][1] for s in steps}
+    # the gusty 5 m/s easterly plus 10 m/s from the east, then without
+    assert 1.0 < -wind[15.0] - 10.0 < 9.0 and 1.0 < -wind[25.0] < 9.0
+    off_m = {round(s["t"], 1): abs(s["east_m"]) for s in steps}
+    before = max(off_m[t] for t in off_m if 5.0 <= t < 10.0)
+    pushed = max(off_m[t] for t in off_m if 10.0 <= t < 25.0)
+    after = max(off_m[t] for t in off_m if 40.0 <= t < 45.0)
+    assert pushed > before + 0.5 and after < pushed / 2

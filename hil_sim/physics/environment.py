@@ -218,7 +218,7 @@ class Environment:
     # --- wind ----------------------------------------------------------------------
     def wind_ned(self, t_s: float, gust_ned_mps: tuple[float, float] | None = None) -> tuple[float, float]:
         """Wind velocity (the air's motion, north_mps, east_mps) at time t_s, with a
-        hull's own gust (gust_ned) added."""
+        hull's own gust (gust_ned_mps, from gust_ned) added."""
         speed, towards = self._wind_speed_towards(t_s, gust_ned_mps)
         return speed * math.cos(towards), speed * math.sin(towards)
 

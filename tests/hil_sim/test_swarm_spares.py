@@ -15,7 +15,10 @@ def _stopped_as_the_fault_says(metrics):
         assert 0 < bay["thrust_zero_after_disable_s"] <= bay["failsafe_time_s"] + 0.1 + 1e-9
 
 
+@pytest.mark.slow
 def test_with_rf_the_spares_complete_the_raft_with_two_of_eight_bays_disabled(tmp_path):
+    # slow: the bus carries the notices in wall time, so the sim time at which they
+    # land (and the run after them) depends on the machine's load
     metrics = run_swarm("spares", tmp_path, 21150, "--no-plots", "--rf", timeout_s=1100)
     assert_converged(metrics)                     # e_f on the six places, filled by the bays in them
     _stopped_as_the_fault_says(metrics)

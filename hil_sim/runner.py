@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from hil_sim.autopilot import AutopilotEmulator
+from hil_sim.autopilot.link_delay import stepped_link_delay
 from hil_sim.faults import NO_FAULTS, Fault, FaultSchedule, FaultState, disabled_bays
 from hil_sim.physics.environment import Environment, environment_config_from_mapping
 from hil_sim.physics.thrusters import pwm_to_command
@@ -330,7 +331,9 @@ class SimRunner:
                 self.log.event("boat_attached", now_s, boat=boat.boat_id, reason="its link is back")
         boat.autopilot.set_link_down(now.link_dropped)
         step = round(now_s / self.scenario.physics_dt_s)
-        boat.autopilot.set_link_delay(*self._link_delay(boat, now.link_delay_s, step))
+        boat.autopilot.set_link_delay(*stepped_link_delay(
+            boat.autopilot.link_delay_s, now.link_delay_s, step, self.scenario.physics_dt_s,
+            self.scenario.substeps_per_control_step, self.scenario.control_period_s))
         if was.gps_lost or now.gps_lost:
             boat.autopilot.set_gps_lost(now.gps_lost)
         port = boat.autopilot.serial
@@ -341,26 +344,6 @@ class SimRunner:
                 self.log.event("serial_gone" if now.serial_gone else "serial_back", now_s, boat=boat.boat_id,
                                device=device if now.serial_gone else port.device_name)
         boat.faults = now
-
-    def _link_delay(self, boat: SimBoat, wanted_s: float, step: int) -> tuple[float, float]:
-        """(from when, delay) for the boat's link at the start of physics step `step`.
-        A longer delay applies at once (the link falls silent until the first
-        delayed message is due). A shorter one is caught up one control period
-        every second control step, losing the period of messages in flight just
-        before that step's boundary: the boat keeps receiving, its autopilot's
-        time advancing two periods a step (cut at once, it would jump by the whole
-        delay, which the boat's clock takes for a gap when it is over 1 s), and
-        what it receives after each loss starts on a boundary, at a boundary, so
-        the boundary telemetry it answers stays on the steps' boundaries."""
-        dt_s = self.scenario.physics_dt_s
-        held_s = boat.autopilot.link_delay_s
-        if wanted_s >= held_s:
-            return step * dt_s, wanted_s
-        if (step + 1) % (2 * self.scenario.substeps_per_control_step):
-            return step * dt_s, held_s
-        period_s = self.scenario.control_period_s
-        # what this step sends leaves at its end, the boundary
-        return (step + 1) * dt_s, max(wanted_s, (round(held_s / period_s) - 1) * period_s)
 
     def _fault_event(self, name: str, now_s: float, **fields) -> None:
         if self.log:

@@ -20,6 +20,25 @@ _DUE_SLACK_S = 1e-9
 _SAME_INSTANT_S = 1e-6
 
 
+def stepped_link_delay(held_s: float, wanted_s: float, step: int, dt_s: float,
+                       substeps_per_control_step: int, control_period_s: float) -> tuple[float, float]:
+    """(from when, delay) for a link holding held_s and asked for wanted_s, at the
+    start of physics step `step` of dt_s. A longer delay applies at once (the link
+    falls silent until the first delayed message is due). A shorter one is caught up
+    one control period every second control step, losing the period of messages in
+    flight just before that step's boundary: the boat keeps receiving, its
+    autopilot's time advancing two periods a step (cut at once, it would jump by the
+    whole delay, which the boat's clock takes for a gap when it is over 1 s), and
+    what it receives after each loss starts on a boundary, at a boundary, so the
+    boundary telemetry it answers stays on the steps' boundaries."""
+    if wanted_s >= held_s:
+        return step * dt_s, wanted_s
+    if (step + 1) % (2 * substeps_per_control_step):
+        return step * dt_s, held_s
+    # what this step sends leaves at its end, the boundary
+    return (step + 1) * dt_s, max(wanted_s, (round(held_s / control_period_s) - 1) * control_period_s)
+
+
 class DelayLine:
     def __init__(self) -> None:
         self.delay_s = 0.0

@@ -8,7 +8,9 @@ command), or after a timeout; see _lockstep_control_step. At a real-time factor
 the loop never waits for boats; it sleeps to keep sim time = factor * wall time.
 
 The emulated autopilots boot at scenario time 0: their time_boot_ms is the
-scenario time, and the boat processes take their clock from it.
+scenario time, and the boat processes take their clock from it. Whether the
+scenario's `end.when` is met is judged each control step by
+hil_sim/end_conditions.py.
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ import numpy as np
 
 from hil_sim.autopilot import AutopilotEmulator
 from hil_sim.autopilot.link_delay import stepped_link_delay
+from hil_sim.end_conditions import (formation_within, mission_complete, on_stations, scoring_shape,
+                                    station_hold_start)
 from hil_sim.faults import NO_FAULTS, Fault, FaultSchedule, FaultState, disabled_bays
 from hil_sim.physics.environment import Environment, environment_config_from_mapping
 from hil_sim.physics.thrusters import pwm_to_command
@@ -35,6 +39,7 @@ from hil_sim.sensing.relative_sensor import (RelativeSensor, observations_header
                                              relative_sensor_config_from_mapping)
 from onboard.perception.wire import perception_port
 from hil_sim.truth import VehicleTruth
+from onboard.formation.shapes import load_shape
 
 if TYPE_CHECKING:
     from hil_sim.camera.stream import CameraRig
@@ -501,58 +506,34 @@ class SimRunner:
 
     # ------------------------------------------------------------------ run
 
-    def _formation_held(self) -> bool:
-        """e_f (truth) below the scenario's tolerance for end.hold_s."""
-        from onboard.formation.metrics import formation_error
-        from onboard.formation.spares import scored_shape
-        if self._shape is None:
-            from onboard.formation.shapes import load_shape
-            self._shape = load_shape(self.scenario.fleet.shape)
-            self._by_id = {b.boat_id: b for b in self.boats}
-        shape = self._shape
-        if shape.spares:
-            # e_f on the places filled, once every bay to be disabled is
-            out = disabled_bays(self.faults.faults)
-            if any(at_s > self.sim_time_s for at_s in out.values()):
-                self._converged_steps = 0
-                return False
-            shape = scored_shape(shape, out)
-        positions = [(self._by_id[i].truth.north_m, self._by_id[i].truth.east_m) for i in shape.ids]
-        tolerance = float(self.scenario.metrics.get("tolerance_m", 0.1))
-        if formation_error(positions, shape).e_f_m < tolerance:
-            self._converged_steps += 1
+    def _end_reached(self) -> str | None:
+        """The scenario's end.when, if it is met at this control step (what it
+        has to have held for carries from step to step here)."""
+        end = self.scenario.end
+        truths = {b.boat_id: b.truth for b in self.boats}
+        if end.when == "mission_complete":
+            done = mission_complete(self.scenario.boats, truths, end.radius_m)
+        elif end.when == "converged":
+            done = self._formation_held(truths)
+        elif end.when == "station_held":
+            reached = on_stations(self.scenario.boats, truths, self.scenario.cube, end.radius_m)
+            self._held_since_s = station_hold_start(self._held_since_s, reached, self.sim_time_s)
+            done = self._held_since_s is not None and self.sim_time_s - self._held_since_s >= end.hold_s
         else:
+            return None
+        return end.when if done else None
+
+    def _formation_held(self, truths: dict[int, VehicleTruth]) -> bool:
+        """e_f (truth) below the scenario's tolerance for end.hold_s."""
+        if self._shape is None:
+            self._shape = load_shape(self.scenario.fleet.shape)
+        shape = scoring_shape(self._shape, disabled_bays(self.faults.faults), self.sim_time_s)
+        if shape is None:
             self._converged_steps = 0
+            return False
+        tolerance_m = float(self.scenario.metrics.get("tolerance_m", 0.1))
+        self._converged_steps = self._converged_steps + 1 if formation_within(shape, truths, tolerance_m) else 0
         return self._converged_steps * self.scenario.control_period_s >= self.scenario.end.hold_s
-
-    def _station_held(self) -> bool:
-        """Every boat within end.radius_m of its dock stand-off point for end.hold_s."""
-        from hil_sim.scenario import standoff_point_ned
-        radius = self.scenario.end.radius_m
-        all_in = True
-        for boat in self.boats:
-            standoff = boat.spec.boat_config.get("mission", {}).get("standoff_cube_m")
-            if standoff is None:
-                return False
-            north, east = standoff_point_ned(self.scenario.cube, standoff)
-            all_in &= math.hypot(boat.truth.north_m - north, boat.truth.east_m - east) <= radius
-        if not all_in:
-            self._held_since_s = None          # the hold must be unbroken
-        elif self._held_since_s is None:
-            self._held_since_s = self.sim_time_s
-        return self._held_since_s is not None and self.sim_time_s - self._held_since_s >= self.scenario.end.hold_s
-
-    def mission_complete(self) -> bool:
-        """Every boat within the end radius of the last waypoint of its mission."""
-        radius = self.scenario.end.radius_m
-        for boat in self.boats:
-            waypoints = boat.spec.boat_config.get("mission", {}).get("waypoints_ned_m")
-            if not waypoints:
-                return False
-            north, east = waypoints[-1]
-            if math.hypot(boat.truth.north_m - north, boat.truth.east_m - east) > radius:
-                return False
-        return True
 
     def run(self, duration_s: float | None = None,
             on_progress: Callable[[str], None] | None = None,
@@ -581,14 +562,9 @@ class SimRunner:
                 self._log_boat_steps()
             if on_step:
                 on_step(self)
-            if self.scenario.end.when == "mission_complete" and self.mission_complete():
-                ended_by = "mission_complete"
-                break
-            if self.scenario.end.when == "converged" and self._formation_held():
-                ended_by = "converged"
-                break
-            if self.scenario.end.when == "station_held" and self._station_held():
-                ended_by = "station_held"
+            reached = self._end_reached()
+            if reached:
+                ended_by = reached
                 break
             self._sense(step_index)
             if self.lockstep:

@@ -102,7 +102,8 @@ def boat_config_for(scenario: Scenario, boat_index: int, out_dir: Path, port_bas
 
 def design_fleet_gains(scenario: Scenario, out_dir: Path) -> Path:
     """The formation gains every boat loads, designed once per run off the boats."""
-    from onboard.formation.gain_design import design_gains, save_gains
+    from onboard.formation.gain_design import design_gains
+    from onboard.formation.gains_file import save_gains
     from onboard.formation.shapes import load_shape
 
     return save_gains(out_dir / GAINS_FILE, design_gains(load_shape(scenario.fleet.shape)))

@@ -25,6 +25,9 @@ The process knows no mission by name. Exit codes: 0 clean stop (SIGINT/SIGTERM),
 It runs past 400 lines because it is the one module that wires every room,
 the optional ones (the RF bus, link signing, the service manager) included;
 each hook is a line or two, and the rooms' own logic lives in their modules.
+`main` (configuration and log errors to exit codes) stays beside the wiring it
+starts because `python -m onboard.app` is the documented way to run it without
+the console script.
 """
 from __future__ import annotations
 

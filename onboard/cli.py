@@ -134,7 +134,7 @@ def add_formation_commands(subparsers) -> None:
 
 def _run_formation_design(args: argparse.Namespace) -> int:
     require_extra("design")
-    from onboard.formation.gain_design import design_command
+    from onboard.formation.design_command import design_command
     return design_command(args.shape, args.out)
 
 

@@ -37,8 +37,7 @@ Optional `loose_start: {scale, hold_s, ramp_s}`: for big, dense shapes the boats
 first aim at `scale` times the desired distances for hold_s seconds, then shrink
 to the real spacing over ramp_s (law.loose_scale; why: docs/formation.md, "Loose start").
 
-Over 400 lines with the spares block's checks: the loader's checks of every key
-stay together, each naming its key.
+The graphs themselves are built in onboard/formation/sensing_graph.py.
 """
 from __future__ import annotations
 
@@ -52,6 +51,7 @@ import numpy as np
 import yaml
 
 from onboard.config_reader import FileTextError, read_text_file
+from onboard.formation.sensing_graph import complete_graph, knn_graph, visible_graph
 
 SHAPES_PACKAGE = "onboard.formation"
 SHAPES_DIR = "shapes"
@@ -131,50 +131,6 @@ class Shape:
             **({"spares": {"bays": list(self.spares), "fill_order": list(self.fill_order),
                            "plan_disabled": self.plan_disabled}} if self.spares else {}),
         }
-
-
-# ---------------------------------------------------------------- graph builders
-
-def complete_graph(n: int) -> np.ndarray:
-    return ~np.eye(n, dtype=bool)
-
-
-def knn_graph(coords: np.ndarray, k: int) -> np.ndarray:
-    """Each boat senses its k nearest; made mutual (union), as sensing is."""
-    coords = np.asarray(coords, dtype=complex)
-    n = len(coords)
-    dist = np.abs(coords[:, None] - coords[None, :])
-    np.fill_diagonal(dist, np.inf)
-    adj = np.zeros((n, n), dtype=bool)
-    for i in range(n):
-        # stable sort so ties resolve by index, the same on every machine
-        adj[i, np.argsort(dist[i], kind="stable")[:k]] = True
-    return adj | adj.T
-
-
-def visible_graph(coords: np.ndarray, range_: float, occlusion_radius: float) -> np.ndarray:
-    """j is visible from i when within range_ and no other boat's centre is within
-    occlusion_radius of the open segment i-j (its hull would hide j's tag)."""
-    coords = np.asarray(coords, dtype=complex)
-    n = len(coords)
-    adj = np.zeros((n, n), dtype=bool)
-    for i in range(n):
-        for j in range(i + 1, n):
-            d = coords[j] - coords[i]
-            length = abs(d)
-            if length > range_ + 1e-9:
-                continue
-            hidden = False
-            for k in range(n):
-                if k in (i, j):
-                    continue
-                # position of k along the segment (0..1) and its distance from it
-                s = ((coords[k] - coords[i]) * np.conj(d)).real / length**2
-                if 0.0 < s < 1.0 and abs(coords[k] - (coords[i] + s * d)) < occlusion_radius:
-                    hidden = True
-                    break
-            adj[i, j] = adj[j, i] = not hidden
-    return adj
 
 
 # ---------------------------------------------------------------- construction

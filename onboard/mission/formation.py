@@ -20,7 +20,8 @@ from onboard.boat_log import log_value as _r
 from onboard.config_reader import Section, read_dataclass
 from onboard.control.own_state import AttitudeState
 from onboard.formation.params import ControlParams, params_for_shape
-from onboard.formation.gain_design import GainDesign, GainDesignError, load_gains
+from onboard.formation.gain_design import GainDesign, GainDesignError
+from onboard.formation.gains_file import load_gains
 from onboard.formation.shapes import ShapeError
 from onboard.mission.base import Guidance, Mission, MissionCommandError, attitude_log_fields
 from onboard.formation.disabled import DisabledConfig

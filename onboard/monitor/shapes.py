@@ -17,7 +17,7 @@ class ShapeBook:
         """A shape YAML or a gains file (JSON); ValueError with the reason."""
         path = Path(path)
         if path.suffix == ".json":
-            from onboard.formation.gain_design import load_gains
+            from onboard.formation.gains_file import load_gains
             shape = load_gains(path).shape
         else:
             shape = load_shape(path)

@@ -19,7 +19,7 @@ def _triangle_design():
 def triangle_gains(directory: Path) -> Path:
     """The triangle's gains file (boats 1, 2, 3, everyone senses everyone) in directory;
     the SDP is solved once per test session."""
-    from onboard.formation.gain_design import save_gains
+    from onboard.formation.gains_file import save_gains
     return save_gains(Path(directory) / "triangle.gains.json", _triangle_design())
 
 

@@ -35,7 +35,8 @@ def swarm(tmp_path_factory):
     path.write_text(yaml.safe_dump(scenario))
     out = tmp / "run"
     out.mkdir()
-    from onboard.formation.gain_design import design_gains, save_gains
+    from onboard.formation.gain_design import design_gains
+    from onboard.formation.gains_file import save_gains
     from onboard.formation.shapes import load_shape
     save_gains(out / "wide.gains.json", design_gains(load_shape(WIDE_SHAPE)))  # beside the run's gains.json
     base = free_port_block(len(BOATS))

@@ -3,8 +3,9 @@ import json
 import numpy as np
 import pytest
 
-from onboard.formation.gain_design import (GainDesignError, design_command, design_gains,
-                                           gains_to_dict, load_gains, save_gains)
+from onboard.formation.design_command import design_command
+from onboard.formation.gain_design import GainDesignError, design_gains
+from onboard.formation.gains_file import gains_to_dict, load_gains, save_gains
 from onboard.formation.shapes import load_shape, make_shape, shipped_shape_names
 
 SHIPPED = ["raft-2x3", "x-5", "line", "wedge", "grid-3x3", "grid-5x5", "raft-2x3-spares"]
@@ -66,7 +67,7 @@ def test_leaf_node_is_refused():
 
 
 def test_exactly_straight_line_with_camera_visibility_cannot_be_carried():
-    from onboard.formation.shapes import visible_graph
+    from onboard.formation.sensing_graph import visible_graph
     z = np.arange(4.0)
     adj = visible_graph(z, 2.5, 0.25)
     with pytest.raises(GainDesignError, match="fewer than 2"):

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from onboard.formation.shapes import (ShapeError, knn_graph, load_shape, make_shape,
-                                      resolve_shape_path, shape_from_dict, shipped_shape_names,
-                                      visible_graph)
+from onboard.formation.sensing_graph import knn_graph, visible_graph
+from onboard.formation.shapes import (ShapeError, load_shape, make_shape, resolve_shape_path,
+                                      shape_from_dict, shipped_shape_names)
 
 EXPECTED = {"raft-2x3": 6, "x-5": 5, "line": 4, "wedge": 5, "grid-3x3": 9, "grid-5x5": 25}
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from onboard.formation.gain_design import GainDesignError, design_gains, load_gains, save_gains
+from onboard.formation.gain_design import GainDesignError, design_gains
+from onboard.formation.gains_file import load_gains, save_gains
 from onboard.formation.shapes import ShapeError, load_shape, resolve_shape_path, shape_from_dict
 from onboard.formation.spares import plan_slot_sets, scored_shape, slot_holders
 

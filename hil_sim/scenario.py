@@ -12,14 +12,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from hil_sim.obstacles import Obstacle, ObstacleError, nearest_obstacle_distance_m, obstacles_from_list
 from hil_sim.faults import Fault, FaultError, faults_from_list
 from hil_sim.physics.environment import EnvironmentConfigError, environment_config_from_mapping
 from hil_sim.physics.hull import BoatModelError, load_boat_model
 from hil_sim.sensing.relative_sensor import SensingConfigError, relative_sensor_config_from_mapping
-from onboard.config_reader import FileTextError, read_text_file
+from onboard.config_reader import read_yaml_document
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
@@ -207,12 +205,7 @@ class _Reader:
 
 def load_scenario(name_or_path: str, seed: int | None = None) -> Scenario:
     path = resolve_scenario_path(name_or_path)
-    try:
-        data = yaml.safe_load(read_text_file(path, "scenario YAML file"))
-    except FileTextError as exc:
-        raise ScenarioError(str(exc)) from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML: {exc}".splitlines()[0]) from None
+    data = read_yaml_document(path, "scenario YAML file", ScenarioError)
     top = _Reader(data, str(path))
     name = top.text("name", path.stem)
     description = top.text("description", "")

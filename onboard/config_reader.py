@@ -330,7 +330,7 @@ class FileTextError(ValueError):
 def read_text_file(path: str | Path, kind: str = "YAML file") -> str:
     """A file's text; FileTextError naming the file when it is missing, a folder,
     unreadable, or not UTF-8 (a binary or latin-1 file). Every loader of config,
-    scenarios, shapes, boat models and gains reads through here."""
+    scenarios, campaigns, shapes, boat models and gains reads through here."""
     path = Path(path)
     try:
         raw = path.read_bytes()
@@ -345,6 +345,20 @@ def read_text_file(path: str | Path, kind: str = "YAML file") -> str:
     except UnicodeDecodeError as exc:
         raise FileTextError(f"{path}: not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r}); "
                             f"expected a {kind} saved as UTF-8") from None
+
+
+def read_yaml_document(path: str | Path, kind: str, error: type[Exception]) -> Any:
+    """A YAML file's document (None when the file is empty), for a loader whose
+    errors are `error`: the file's problem (read_text_file) or the parser's first
+    line, each naming the file."""
+    try:
+        text = read_text_file(path, kind)
+    except FileTextError as exc:
+        raise error(str(exc)) from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise error(f"{path}: not valid YAML: {exc}".splitlines()[0]) from None
 
 
 def read_yaml_file(path: str | Path, what: str = "at least boat_id and mission") -> Any:

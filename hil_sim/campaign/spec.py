@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from onboard.config_reader import read_yaml_document
 
 DEFAULT_TIME_LIMIT_S = 1800.0
 FIDELITIES = ("sensor", "camera")
@@ -166,12 +166,7 @@ def _group(raw: Any, where: str, spec_dir: Path) -> Group:
 
 def load_campaign(path: str | Path) -> CampaignSpec:
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise CampaignSpecError(f"{path}: cannot read: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise CampaignSpecError(f"{path}: not valid YAML: {exc}".splitlines()[0]) from None
+    data = read_yaml_document(path, "campaign YAML file", CampaignSpecError)
     if not isinstance(data, dict):
         raise CampaignSpecError(f"{path}: expected a mapping with groups:, got {type(data).__name__}")
     unknown = sorted(set(data) - {"groups", "keep_run_folders"})

@@ -19,10 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
 from hil_sim.physics.thrusters import ThrusterSpec
-from onboard.config_reader import FileTextError, read_text_file
+from onboard.config_reader import read_yaml_document
 
 BOATS_DIR = Path(__file__).resolve().parent.parent / "boats"
 
@@ -137,12 +135,7 @@ def load_boat_model(path_or_name: str | Path) -> BoatModel:
     if not path.is_file():
         known = sorted(p.stem for p in BOATS_DIR.glob("*.yaml"))
         raise BoatModelError(f"{path}: boat model file not found (built-in boats: {', '.join(known)})")
-    try:
-        data = yaml.safe_load(read_text_file(path, "boat model YAML file"))
-    except FileTextError as exc:
-        raise BoatModelError(str(exc)) from None
-    except yaml.YAMLError as exc:
-        raise BoatModelError(f"{path}: not valid YAML: {exc}".splitlines()[0]) from None
+    data = read_yaml_document(path, "boat model YAML file", BoatModelError)
     return boat_model_from_mapping(data, source=str(path))
 
 def boat_model_from_mapping(data: Any, source: str = "<mapping>") -> BoatModel:

@@ -48,9 +48,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 
-from onboard.config_reader import FileTextError, read_text_file
+from onboard.config_reader import read_yaml_document
 from onboard.formation.sensing_graph import complete_graph, knn_graph, visible_graph
 
 SHAPES_PACKAGE = "onboard.formation"
@@ -361,10 +360,5 @@ def resolve_shape_path(name_or_path: str | Path) -> Path:
 def load_shape(name_or_path: str | Path) -> Shape:
     """Read and validate a shape YAML (a path, or a shipped shape's name)."""
     path = resolve_shape_path(name_or_path)
-    try:
-        data = yaml.safe_load(read_text_file(path, "shape YAML file"))
-    except yaml.YAMLError as exc:
-        raise ShapeError(f"{path}: not valid YAML: {exc}".splitlines()[0]) from None
-    except FileTextError as exc:
-        raise ShapeError(str(exc)) from None
+    data = read_yaml_document(path, "shape YAML file", ShapeError)
     return shape_from_dict(data, source=str(path))

@@ -57,6 +57,21 @@ def test_a_bad_campaign_file_names_the_key(tmp_path, text, message):
     assert "\n" not in str(caught.value)
 
 
+@pytest.mark.parametrize("content,message", [
+    (None, "no such file"),
+    ("name: caf\xe9\n".encode("latin-1"), "not UTF-8"),
+    (b"groups: [unclosed\n", "not valid YAML"),
+])
+def test_a_campaign_file_that_cannot_be_read_is_one_line(tmp_path, content, message):
+    path = tmp_path / "c.yaml"
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(CampaignSpecError) as caught:
+        load_campaign(path)
+    assert str(path) in str(caught.value) and message in str(caught.value)
+    assert "\n" not in str(caught.value)
+
+
 FORMED = {"status": "ok", "converged": True, "ended_by": "converged", "e_t_s": 80.0, "e_f_final_m": 0.05,
           "min_separation_m": 0.3, "collisions": 0, "sim_time_s": 100.0}
 

@@ -167,6 +167,14 @@ def _number(value: Any, source: str, key: str) -> float:
         raise BoatModelError(f"{source}: key '{key}': expected a finite number, got {value!r}")
     return out
 
+def _number_or_default(raw: Mapping, key: str, default: Any, source: str, yaml_key: str) -> float:
+    """raw[key] as a number, else the default; missing a required (_REQ) key is an error."""
+    if key in raw:
+        return _number(raw[key], source, yaml_key)
+    if default is _REQ:
+        raise BoatModelError(f"{source}: missing key '{yaml_key}' (a number)")
+    return default
+
 def _parse_hull(raw: Any, source: str) -> HullModel:
     if not isinstance(raw, Mapping):
         raise BoatModelError(f"{source}: key 'hull': expected a mapping, got {raw!r}")
@@ -178,12 +186,7 @@ def _parse_hull(raw: Any, source: str) -> HullModel:
             raise BoatModelError(f"{source}: key 'hull.{key}': expected true or false, got {value!r}")
         values[key] = value
     for key, (field, default) in _HULL_SCHEMA.items():
-        if key in raw:
-            values[field] = _number(raw[key], source, f"hull.{key}")
-        elif default is _REQ:
-            raise BoatModelError(f"{source}: missing key 'hull.{key}' (a number)")
-        else:
-            values[field] = default
+        values[field] = _number_or_default(raw, key, default, source, f"hull.{key}")
     for group, keys in _HULL_GROUPS.items():
         sub = raw.get(group, {})
         if sub is None:
@@ -193,12 +196,7 @@ def _parse_hull(raw: Any, source: str) -> HullModel:
         _check_keys(sub, set(keys), source, f"hull.{group}.")
         for key, default in keys.items():
             field = _GROUP_FIELD.get((group, key), key)
-            if key in sub:
-                values[field] = _number(sub[key], source, f"hull.{group}.{key}")
-            elif default is _REQ:
-                raise BoatModelError(f"{source}: missing key 'hull.{group}.{key}' (a number)")
-            else:
-                values[field] = default
+            values[field] = _number_or_default(sub, key, default, source, f"hull.{group}.{key}")
     hull = HullModel(**values)
     _check_hull_physics(hull, source)
     return hull

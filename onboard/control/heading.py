@@ -12,19 +12,14 @@ increases), which is what ArduPilot Rover does with steering PWM above trim.
 from __future__ import annotations
 
 from onboard.control.config import HeadingControlConfig
-from onboard.control.pid import ClampedIntegrator, clamp
+from onboard.control.pid import SaturatingLoop
 from onboard.angles import wrap_pi
 
 
-class HeadingController:
+class HeadingController(SaturatingLoop):
     def __init__(self, cfg: HeadingControlConfig):
+        super().__init__(cfg.ki, cfg.integral_limit)
         self.cfg = cfg
-        self.integrator = ClampedIntegrator(cfg.ki, cfg.integral_limit)
-        self._last_output = 0.0
-
-    def reset(self) -> None:
-        self.integrator.reset()
-        self._last_output = 0.0
 
     def step(self, heading_cmd_rad: float, heading_rad: float, yaw_rate_radps: float,
              dt_s: float) -> float:
@@ -32,13 +27,10 @@ class HeadingController:
         limit = self.cfg.output_limit
         error = wrap_pi(heading_cmd_rad - heading_rad)
         if abs(error) < self.cfg.integral_zone_rad:
-            integral = self.integrator.update(error, dt_s,
-                                              saturated_high=self._last_output >= limit,
-                                              saturated_low=self._last_output <= -limit)
+            integral = self._integrate(error, dt_s, -limit, limit)
         else:
             # Big errors are turns, not disturbances: integrating them only adds
             # overshoot that the integrator then takes long to bleed off.
             integral = self.integrator.value
         raw = self.cfg.kp * error + integral - self.cfg.kd * yaw_rate_radps
-        self._last_output = clamp(raw, -limit, limit)
-        return self._last_output
+        return self._output(raw, -limit, limit)

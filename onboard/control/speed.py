@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from onboard.control.config import SpeedControlConfig
-from onboard.control.pid import ClampedIntegrator, clamp
+from onboard.control.pid import SaturatingLoop, clamp
 
 
 def interpolate_feedforward(points: tuple[tuple[float, float], ...], speed_mps: float) -> float:
@@ -23,26 +23,18 @@ def interpolate_feedforward(points: tuple[tuple[float, float], ...], speed_mps: 
     return points[-1][1]
 
 
-class SpeedController:
+class SpeedController(SaturatingLoop):
     def __init__(self, cfg: SpeedControlConfig):
+        super().__init__(cfg.ki, cfg.integral_limit)
         self.cfg = cfg
-        self.integrator = ClampedIntegrator(cfg.ki, cfg.integral_limit)
-        self._last_output = 0.0
-
-    def reset(self) -> None:
-        self.integrator.reset()
-        self._last_output = 0.0
 
     def step(self, speed_cmd_mps: float, speed_mps: float, dt_s: float) -> float:
         """Throttle command in [throttle_min, throttle_max] (a subset of [-1, 1])."""
         cfg = self.cfg
         error = speed_cmd_mps - speed_mps
-        integral = self.integrator.update(error, dt_s,
-                                          saturated_high=self._last_output >= cfg.throttle_max,
-                                          saturated_low=self._last_output <= cfg.throttle_min)
+        integral = self._integrate(error, dt_s, cfg.throttle_min, cfg.throttle_max)
         raw = interpolate_feedforward(cfg.feedforward, speed_cmd_mps) + cfg.kp * error + integral
-        self._last_output = clamp(raw, cfg.throttle_min, cfg.throttle_max)
-        return self._last_output
+        return self._output(raw, cfg.throttle_min, cfg.throttle_max)
 
     def open_loop(self, speed_cmd_mps: float) -> float:
         """Feed-forward only: the throttle the map gives for the commanded speed, no
@@ -51,9 +43,8 @@ class SpeedController:
         measured relative positions) absorbs the map's error, as it absorbs current."""
         cfg = self.cfg
         self.integrator.reset()
-        self._last_output = clamp(interpolate_feedforward(cfg.feedforward, speed_cmd_mps),
-                                  cfg.throttle_min, cfg.throttle_max)
-        return self._last_output
+        return self._output(interpolate_feedforward(cfg.feedforward, speed_cmd_mps),
+                            cfg.throttle_min, cfg.throttle_max)
 
 
 class SurgeModel:

@@ -12,7 +12,7 @@ def neighbours(shape, boat_id):
     return set(shape.neighbours(boat_id))
 
 
-def test_every_shape_the_issue_names_is_shipped_and_sane():
+def test_the_shipped_shapes_load_with_their_boat_counts_and_mutual_graphs():
     assert set(EXPECTED) <= set(shipped_shape_names())
     for name, n in EXPECTED.items():
         shape = load_shape(name)

@@ -75,17 +75,42 @@ def make_client(port: int, events: Events, **kw) -> PerceptionStreamClient:
     return PerceptionStreamClient(f"tcp:127.0.0.1:{port}", events.emit, events.on_error, **kw)
 
 
+class Stream:
+    """A client for a listening socket on 127.0.0.1 (the simulator's side of the
+    stream), and every connection it accepted, closed together."""
+
+    def __init__(self):
+        self.server = listener()
+        self.events = Events()
+        self.client = make_client(self.server.getsockname()[1], self.events)
+        self.conns: list[socket.socket] = []
+
+    async def connect(self) -> socket.socket:
+        """Start the client (subscribe first) and accept its connection."""
+        self.client.start(asyncio.get_running_loop())
+        return await self.accept()
+
+    async def accept(self) -> socket.socket:
+        conn = await accept(self.server)
+        self.conns.append(conn)
+        await until(lambda: self.client.connected)
+        return conn
+
+    async def close(self) -> None:
+        await self.client.close()
+        for conn in self.conns:
+            conn.close()
+        self.server.close()
+
+
 def test_torn_packets_are_reassembled_and_dispatched_by_type():
     async def main():
-        server = listener()
-        events = Events()
-        client = make_client(server.getsockname()[1], events)
+        stream = Stream()
+        client, events = stream.client, stream.events
         got, frames = [], []
         client.subscribe("observations", got.append)
         client.subscribe("frame", frames.append)
-        client.start(asyncio.get_running_loop())
-        conn = await accept(server)
-        await until(lambda: client.connected)
+        conn = await stream.connect()
         data = (observations(100, 2, 3) + encode_packet({"type": "frame", "time_boot_ms": 100}, b"\x01" * 5000)
                 + encode_packet({"type": "mystery", "time_boot_ms": 100}) + observations(200, 4))
         for i in range(0, len(data), 7):                  # 7-byte pieces, each its own segment
@@ -97,9 +122,7 @@ def test_torn_packets_are_reassembled_and_dispatched_by_type():
         assert [r["neighbour_id"] for r in got[0].header["records"]] == [2, 3]
         assert len(frames) == 1 and frames[0].payload == b"\x01" * 5000
         assert client.unhandled == {"mystery": 1}
-        await client.close()
-        conn.close()
-        server.close()
+        await stream.close()
         assert events.names() == ["perception_connected"] and not events.errors
     asyncio.run(main())
 
@@ -108,22 +131,17 @@ def test_drain_sees_what_was_written_before_it_was_called():
     """The determinism contract: no event-loop iteration between the write and
     drain(); drain() alone must pick the packet up, every time."""
     async def main():
-        server = listener()
-        events = Events()
-        client = make_client(server.getsockname()[1], events)
+        stream = Stream()
+        client = stream.client
         got = []
         client.subscribe("observations", got.append)
-        client.start(asyncio.get_running_loop())
-        conn = await accept(server)
-        await until(lambda: client.connected)
+        conn = await stream.connect()
         for k in range(300):
             conn.sendall(observations(k * 100, 2))        # then straight to drain(), no await
             assert client.drain() == 1, f"packet {k} not seen by drain()"
             assert got[-1].time_boot_ms == k * 100
             assert client.drain() == 0                    # nothing more: returns at once
-        await client.close()
-        conn.close()
-        server.close()
+        await stream.close()
     asyncio.run(main())
 
 
@@ -151,20 +169,16 @@ def test_no_stream_yet_is_reported_in_one_line_then_it_connects():
 
 def test_a_closed_connection_is_reported_and_made_again():
     async def main():
-        server = listener()
-        events = Events()
-        client = make_client(server.getsockname()[1], events)
+        stream = Stream()
+        client, events = stream.client, stream.events
         got = []
         client.subscribe("observations", got.append)
-        client.start(asyncio.get_running_loop())
-        conn = await accept(server)
-        await until(lambda: client.connected)
+        conn = await stream.connect()
         conn.sendall(observations(100, 2) + observations(200, 2)[:5])   # and a torn tail
         await until(lambda: len(got) == 1)
         conn.close()                                      # the simulator restarts
         await until(lambda: "perception_lost" in events.names())
-        conn = await accept(server)
-        await until(lambda: client.connected)
+        conn = await stream.accept()
         conn.sendall(observations(300, 3))                # new connection, new decoder
         await until(lambda: len(got) == 2)
         assert got[-1].time_boot_ms == 300
@@ -172,9 +186,7 @@ def test_a_closed_connection_is_reported_and_made_again():
         assert "closed by the other end" in lost[0]
         assert [f["reconnect"] for e, _, f in events.items if e == "perception_connected"] == [False, True]
         assert client.connects == 2
-        await client.close()
-        conn.close()
-        server.close()
+        await stream.close()
     asyncio.run(main())
 
 
@@ -185,36 +197,28 @@ def test_a_closed_connection_is_reported_and_made_again():
 ])
 def test_a_corrupt_packet_resets_the_connection_and_is_logged_without_a_crash(garbage):
     async def main():
-        server = listener()
-        events = Events()
-        client = make_client(server.getsockname()[1], events)
+        stream = Stream()
+        client, events = stream.client, stream.events
         got = []
         client.subscribe("observations", got.append)
-        client.start(asyncio.get_running_loop())
-        conn = await accept(server)
-        await until(lambda: client.connected)
+        conn = await stream.connect()
         conn.sendall(observations(100, 2) + garbage + observations(200, 2))
         await until(lambda: "perception_corrupt" in events.names())
         corrupt = [m for e, m, _ in events.items if e == "perception_corrupt"][0]
         assert corrupt.startswith("corrupt packet on the perception stream") and "\n" not in corrupt
         assert client.resets == 1
-        conn2 = await accept(server)                      # it came back by itself
-        await until(lambda: client.connected)
+        conn2 = await stream.accept()                     # it came back by itself
         conn2.sendall(observations(300, 4))
         await until(lambda: any(p.time_boot_ms == 300 for p in got))
-        await client.close()
-        conn.close()
-        conn2.close()
-        server.close()
+        await stream.close()
         assert not events.errors
     asyncio.run(main())
 
 
 def test_a_subscriber_that_raises_is_reported_and_the_stream_goes_on():
     async def main():
-        server = listener()
-        events = Events()
-        client = make_client(server.getsockname()[1], events)
+        stream = Stream()
+        client, events = stream.client, stream.events
         got = []
 
         def bad(packet):
@@ -223,16 +227,12 @@ def test_a_subscriber_that_raises_is_reported_and_the_stream_goes_on():
             got.append(packet)
 
         client.subscribe("observations", bad)
-        client.start(asyncio.get_running_loop())
-        conn = await accept(server)
-        await until(lambda: client.connected)
+        conn = await stream.connect()
         conn.sendall(observations(100, 2) + observations(200, 2))
         await until(lambda: len(got) == 1)
         assert len(events.errors) == 1 and "observations" in events.errors[0][0]
         assert client.connected
-        await client.close()
-        conn.close()
-        server.close()
+        await stream.close()
     asyncio.run(main())
 
 

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from onboard.formation.shapes import (ShapeError, knn_graph, load_shape, make_shape,
-                                      resolve_shape_path, shape_from_dict, shipped_shape_names,
-                                      visible_graph)
+from onboard.formation.sensing_graph import knn_graph, visible_graph
+from onboard.formation.shapes import (ShapeError, load_shape, make_shape, resolve_shape_path,
+                                      shape_from_dict, shipped_shape_names)
 
 EXPECTED = {"raft-2x3": 6, "x-5": 5, "line": 4, "wedge": 5, "grid-3x3": 9, "grid-5x5": 25}
 
@@ -12,7 +12,7 @@ def neighbours(shape, boat_id):
     return set(shape.neighbours(boat_id))
 
 
-def test_every_shape_the_issue_names_is_shipped_and_sane():
+def test_the_shipped_shapes_load_with_their_boat_counts_and_mutual_graphs():
     assert set(EXPECTED) <= set(shipped_shape_names())
     for name, n in EXPECTED.items():
         shape = load_shape(name)

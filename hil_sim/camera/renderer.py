@@ -19,6 +19,9 @@ at 5-10 Hz and must still run at half real time on two cores):
   1/supersample^2, which puts the corners right to a small fraction of a pixel;
 - sensor noise comes from a pre-drawn bank of unit normals read at a random
   offset each frame instead of drawing 10^6 normals per frame.
+
+Between the scene and the sensor sits the lens (hil_sim/camera/lens.py): sun
+glare and a dirty lens, when the effects ask for them.
 """
 from __future__ import annotations
 
@@ -28,6 +31,7 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
+from hil_sim.camera.lens import add_glare, add_smudges, smudge_mask, sun_direction_ned
 from hil_sim.camera.scene import Appearance, FlatPatch, SceneObject
 from hil_sim.camera.tag_texture import CELLS_BLACK_SQUARE, CELLS_WITH_BORDER, TEXELS_PER_CELL, tag_texture
 from onboard.perception.camera_model import CameraInfo, CameraIntrinsics
@@ -46,6 +50,9 @@ _NOISE_BANK_MARGIN_PX = 64
 FOG_CONTRAST_THRESHOLD_LN = 3.912
 # where the water and sky behind the objects take the fog
 FOG_BACKGROUND_M = 30.0
+# the most an auto-exposure's analogue and digital gain give (24 dB): darker than
+# 1/16 of daylight, the image itself goes dark
+MAX_GAIN = 16.0
 
 
 def fogged(appearance: Appearance, transmission: float, fog_gray: int) -> Appearance:
@@ -62,7 +69,12 @@ class CameraEffects:
     with noise sd = sqrt(read^2 + shot * L * scene) (read noise plus photon shot
     noise, in pre-gain grey levels), L = light_level, jitter ~ N(1, exposure_jitter)
     per frame. Motion blur integrates the image motion of the camera's rotation
-    (yaw rate) over the exposure."""
+    (yaw rate) over the exposure. Low light is a small L with the gain that brings
+    the image back up (`dimmed`): the signal falls by L, its shot noise by sqrt(L)
+    and the read noise not at all, so the gain lifts the noise more than the image.
+    Sun glare (`glare_intensity`, from `sun_azimuth_deg` / `sun_elevation_deg`) and
+    a dirty lens (`dirt_coverage`, the fraction of the image under smudges) are the
+    lens's (hil_sim/camera/lens.py)."""
 
     exposure_s: float = 0.004
     read_noise_dn: float = 1.5
@@ -76,6 +88,10 @@ class CameraEffects:
     # FOG_BACKGROUND_M. inf: clear air.
     fog_visibility_m: float = math.inf
     fog_gray: int = 200
+    glare_intensity: float = 0.0
+    sun_azimuth_deg: float = 0.0
+    sun_elevation_deg: float = 10.0
+    dirt_coverage: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("exposure_s", "read_noise_dn", "shot_noise_dn2_per_dn", "exposure_jitter"):
@@ -89,6 +105,12 @@ class CameraEffects:
             raise ValueError(f"camera effects fog_visibility_m must be > 0, got {self.fog_visibility_m}")
         if not 0 <= self.fog_gray <= 255:
             raise ValueError(f"camera effects fog_gray must be 0..255, got {self.fog_gray}")
+        if not (self.glare_intensity >= 0.0 and math.isfinite(self.glare_intensity)):
+            raise ValueError(f"camera effects glare_intensity must be >= 0, got {self.glare_intensity}")
+        if not 0.0 <= self.dirt_coverage <= 1.0:
+            raise ValueError(f"camera effects dirt_coverage must be in [0, 1], got {self.dirt_coverage}")
+        if not -90.0 <= self.sun_elevation_deg <= 90.0:
+            raise ValueError(f"camera effects sun_elevation_deg must be in [-90, 90], got {self.sun_elevation_deg}")
 
     def fog_transmission(self, distance_m: float) -> float:
         """The fraction of an object's radiance that reaches the camera through the fog."""
@@ -99,6 +121,11 @@ class CameraEffects:
     @staticmethod
     def ideal() -> "CameraEffects":
         return CameraEffects(exposure_s=0.0, read_noise_dn=0.0, shot_noise_dn2_per_dn=0.0, exposure_jitter=0.0)
+
+    def dimmed(self, light_level: float) -> "CameraEffects":
+        """These effects in light_level of daylight, with the auto-exposure's gain
+        (1 / light_level, up to MAX_GAIN) bringing the image back up."""
+        return replace(self, light_level=light_level, gain=min(1.0 / light_level, MAX_GAIN))
 
     @staticmethod
     def low_light() -> "CameraEffects":
@@ -185,6 +212,7 @@ class CameraRenderer:
         self._noise_bank = bank_rng.standard_normal(
             (self.height_px + _NOISE_BANK_MARGIN_PX, self.width_px + _NOISE_BANK_MARGIN_PX)).astype(np.float32)
         self._background_cache: dict[tuple, np.ndarray] = {}
+        self._smudges: tuple[float, np.ndarray] | None = None      # (coverage, mask): the lens's dirt
         self._texture_corners = np.array(
             [[-0.5, -0.5], [TEXELS_PER_CELL * CELLS_WITH_BORDER - 0.5, -0.5],
              [TEXELS_PER_CELL * CELLS_WITH_BORDER - 0.5, TEXELS_PER_CELL * CELLS_WITH_BORDER - 0.5],
@@ -420,10 +448,27 @@ class CameraRenderer:
         np.maximum(x, 0.0, out=x)
         return cv2.convertScaleAbs(x)                  # rounds and saturates at 255
 
+    def apply_lens(self, scene: np.ndarray, T_world_body: Pose) -> np.ndarray:
+        """The scene as the lens passes it to the sensor: through its smudges, with
+        the sun's glare (the image itself when the lens is clean and out of the sun)."""
+        e = self.effects
+        image = scene
+        if e.dirt_coverage > 0.0:
+            if self._smudges is None or self._smudges[0] != e.dirt_coverage:
+                self._smudges = (e.dirt_coverage, smudge_mask(self.width_px, self.height_px, e.dirt_coverage,
+                                                              self.seed))
+            image = add_smudges(image, self._smudges[1])
+        if e.glare_intensity > 0.0:
+            R_world_cam = self.camera_pose(T_world_body).R
+            image = add_glare(image, self.camera.intrinsics.K, R_world_cam,
+                              sun_direction_ned(e.sun_azimuth_deg, e.sun_elevation_deg), e.glare_intensity)
+        return image
+
     def render(self, T_world_body: Pose, objects: list[SceneObject], yaw_rate_radps: float = 0.0,
                own_boat_id: int | None = None, rng: np.random.Generator | None = None) -> np.ndarray:
         """One camera frame (uint8 grey, height x width)."""
-        return self.apply_effects(self.render_scene(T_world_body, objects, own_boat_id), yaw_rate_radps, rng)
+        scene = self.apply_lens(self.render_scene(T_world_body, objects, own_boat_id), T_world_body)
+        return self.apply_effects(scene, yaw_rate_radps, rng)
 
     def with_effects(self, effects: CameraEffects) -> "CameraRenderer":
         return replace(self, effects=effects)

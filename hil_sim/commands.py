@@ -47,7 +47,9 @@ def fault_argument(text: str):
 
 FAULT_HELP = ("inject a fault over a window of scenario time (repeatable): KIND:BOAT:START_S:END_S"
               "[:KEY=VALUE,...] with KIND link_drop, link_delay (delay_ms=N), gps_loss, camera_blackout, "
-              "fog (visibility_m=M) or thruster "
+              "fog (visibility_m=M), sensor_noise (sigma_dn=N), low_light (light_level=L), "
+              "glare (intensity=I,sun_azimuth_deg=A[,sun_elevation_deg=E]), dirty_lens (coverage=C), gust "
+              "(speed_mps=V[,direction_deg=D]) or thruster "
               "(pod=N, mode=dead|stuck|weak, value=X); END_S empty or 'end' = until the run ends; "
               "disable:BOAT:START_S stops a bay for good (docs/faults.md)")
 

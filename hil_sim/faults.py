@@ -18,6 +18,12 @@ Kinds:
                    fidelity), its neighbour records are empty (sensor fidelity)
   fog              the boat's cameras see through fog of `visibility_m` (the renderer's
                    Koschmieder fog; the sensor model's calibrated detection range)
+  sensor_noise     the cameras' read noise has sd `sigma_dn` grey levels (shot noise on top)
+  low_light        the scene gets `light_level` of daylight; the gain brings it back up,
+                   and the noise with it
+  glare            the sun at `sun_azimuth_deg` (and `sun_elevation_deg`) lays a veil of
+                   `intensity` over the part of the image near it
+  dirty_lens       smudges cover `coverage` of each camera's lens
   thruster         pod `pod` (1 = the first thruster of the boat model) is `dead`
                    (no thrust), `stuck` at command `value`, or `weak` (thrust times
                    `value`)
@@ -32,12 +38,17 @@ Kinds:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Iterable, Protocol, Sequence
 
+from hil_sim.camera.conditions import CLEAR, CameraConditions
+from hil_sim.sensing.degraded_sight import GLARE_INTENSITY_MAX, draw, glare_blinds, light_sight, noise_sight, smudge_hides
 from hil_sim.sensing.fog import fog_detection_range_m
 
-KINDS = ("link_drop", "link_delay", "gps_loss", "thruster", "camera_blackout", "fog", "disable", "gust")
+KINDS = ("link_drop", "link_delay", "gps_loss", "thruster", "camera_blackout", "fog", "sensor_noise", "low_light",
+         "glare", "dirty_lens", "disable", "gust")
+# Kinds that degrade what the cameras see (camera_blackout aside: it sees nothing).
+CAMERA_KINDS = ("fog", "sensor_noise", "low_light", "glare", "dirty_lens")
 # Kinds that cut every MAVLink byte between the boat process and its autopilot.
 LINK_CUT_KINDS = ("link_drop", "disable")
 THRUSTER_MODES = ("dead", "stuck", "weak")
@@ -45,6 +56,8 @@ THRUSTER_MODES = ("dead", "stuck", "weak")
 MAX_LINK_DELAY_MS = 60_000.0
 # hurricane force is 33 m/s: a faster gust is a typo, not weather
 MAX_GUST_MPS = 40.0
+# noise of sd 255 grey levels leaves nothing of the image
+MAX_NOISE_SIGMA_DN = 255.0
 
 
 class FaultError(ValueError):
@@ -64,6 +77,12 @@ class Fault:
     delay_ms: float = 0.0        # link_delay: each way
     speed_mps: float = 0.0       # gust: its air speed, added to the scenario's wind
     direction_deg: float | None = None   # gust: where it blows from (None: the scenario's wind direction)
+    sigma_dn: float = 0.0        # sensor_noise: read noise sd, grey levels
+    light_level: float = 1.0     # low_light: fraction of daylight
+    intensity: float = 0.0       # glare: the veil at the sun, units of full scale
+    sun_azimuth_deg: float = 0.0     # glare: where the sun stands, clockwise from north
+    sun_elevation_deg: float = 10.0  # glare: the sun's height over the horizon
+    coverage: float = 0.0        # dirty_lens: fraction of the lens under smudges
 
     def active(self, now_s: float) -> bool:
         return self.start_s <= now_s < self.end_s
@@ -78,6 +97,15 @@ class Fault:
             fields.update(visibility_m=self.visibility_m)
         elif self.kind == "link_delay":
             fields.update(delay_ms=self.delay_ms)
+        elif self.kind == "sensor_noise":
+            fields.update(sigma_dn=self.sigma_dn)
+        elif self.kind == "low_light":
+            fields.update(light_level=self.light_level)
+        elif self.kind == "glare":
+            fields.update(intensity=self.intensity, sun_azimuth_deg=self.sun_azimuth_deg,
+                          sun_elevation_deg=self.sun_elevation_deg)
+        elif self.kind == "dirty_lens":
+            fields.update(coverage=self.coverage)
         elif self.kind == "gust":
             fields.update(speed_mps=self.speed_mps)
             if self.direction_deg is not None:
@@ -147,6 +175,9 @@ def fault_from_mapping(data: Any, where: str = "fault") -> Fault:
         if not 0.0 < visibility < math.inf:
             raise FaultError(f"{_at(where, 'visibility_m')}: expected a distance > 0, got {visibility:g}")
         fault = Fault(kind, boat, start_s, end_s, visibility_m=visibility)
+    elif kind in ("sensor_noise", "low_light", "glare", "dirty_lens"):
+        fault, keys = _camera_fault(fault, data, where)
+        known |= keys
     elif kind == "link_delay":
         known |= {"delay_ms"}
         delay_ms = _number(data, "delay_ms", where)
@@ -172,6 +203,41 @@ def fault_from_mapping(data: Any, where: str = "fault") -> Fault:
         raise FaultError(f"{_at(where, unknown[0])}: unknown key for a {kind} fault (typo?); "
                          f"known keys: {', '.join(sorted(known))}")
     return fault
+
+
+def _in_range(data: dict[str, Any], key: str, where: str, low: float, high: float, what: str,
+              default: float | None = None, low_open: bool = True, high_open: bool = False) -> float:
+    """A number in (low, high] (or with the ends as asked); FaultError names the key."""
+    value = _number(data, key, where, default)
+    above = value > low if low_open else value >= low
+    below = value < high if high_open else value <= high
+    if not (above and below):
+        raise FaultError(f"{_at(where, key)}: expected {what} in {'(' if low_open else '['}{low:g}, "
+                         f"{high:g}{')' if high_open else ']'}, got {value:g}")
+    return value
+
+
+def _camera_fault(fault: Fault, data: dict[str, Any], where: str) -> tuple[Fault, set[str]]:
+    """A sensor_noise, low_light, glare or dirty_lens fault's own keys."""
+    kind = fault.kind
+    if kind == "sensor_noise":
+        return replace(fault, sigma_dn=_in_range(data, "sigma_dn", where, 0.0, MAX_NOISE_SIGMA_DN,
+                                                 "a noise sd in grey levels")), {"sigma_dn"}
+    if kind == "low_light":
+        return replace(fault, light_level=_in_range(data, "light_level", where, 0.0, 1.0,
+                                                    "a fraction of daylight")), {"light_level"}
+    if kind == "glare":
+        return replace(fault,
+                       intensity=_in_range(data, "intensity", where, 0.0, GLARE_INTENSITY_MAX,
+                                           "a veil at the sun in units of full scale"),
+                       sun_azimuth_deg=_in_range(data, "sun_azimuth_deg", where, 0.0, 360.0,
+                                                 "the sun's azimuth in deg", low_open=False, high_open=True),
+                       sun_elevation_deg=_in_range(data, "sun_elevation_deg", where, 0.0, 90.0,
+                                                   "the sun's elevation in deg", default=10.0, low_open=False,
+                                                   high_open=True)), {"intensity", "sun_azimuth_deg",
+                                                                      "sun_elevation_deg"}
+    return replace(fault, coverage=_in_range(data, "coverage", where, 0.0, 1.0,
+                                             "a fraction of the lens")), {"coverage"}
 
 
 def _scalar(text: str) -> Any:
@@ -269,6 +335,7 @@ def thruster_commands_with_faults(commands: Sequence[float], faults: Sequence[Fa
 
 class Sighting(Protocol):
     """A neighbour record or a hazard, in the boat's body frame."""
+    capture_ms: int
     x_fwd_m: float
     y_stbd_m: float
 
@@ -317,6 +384,21 @@ class FaultState:
         return min((f.visibility_m for f in self._of("fog")), default=math.inf)
 
     @property
+    def camera_conditions(self) -> CameraConditions:
+        """What its cameras see through: of each degradation, the worst laid on it."""
+        if not any(f.kind in CAMERA_KINDS for f in self.faults):
+            return CLEAR
+        glare = max(self._of("glare"), key=lambda f: f.intensity, default=None)
+        return CameraConditions(
+            fog_visibility_m=self.fog_visibility_m,
+            noise_sigma_dn=max((f.sigma_dn for f in self._of("sensor_noise")), default=0.0),
+            light_level=min((f.light_level for f in self._of("low_light")), default=1.0),
+            glare_intensity=0.0 if glare is None else glare.intensity,
+            sun_azimuth_deg=0.0 if glare is None else glare.sun_azimuth_deg,
+            sun_elevation_deg=10.0 if glare is None else glare.sun_elevation_deg,
+            dirt_coverage=max((f.coverage for f in self._of("dirty_lens")), default=0.0))
+
+    @property
     def gusts(self) -> tuple[tuple[float, float | None], ...]:
         """(speed_mps, from_deg or None for the scenario's wind direction) of each gust
         on its hull, added to the scenario's wind by Environment.gust_ned."""
@@ -326,17 +408,46 @@ class FaultState:
         """What its pods do when the autopilot commands `commands`."""
         return thruster_commands_with_faults(commands, self.faults)
 
-    def sees(self, sightings: Sequence[Sighting] | None) -> Sequence[Sighting] | None:
-        """Of what the `sensor` model sensed (neighbour records or hazards), what its
-        cameras still give: nothing in a blackout, in fog what lies within the range
-        at which the camera path still finds a tag."""
+    def sees(self, sightings: Sequence[Sighting] | None, heading_rad: float = 0.0) -> Sequence[Sighting] | None:
+        """Of what the `sensor` model sensed (neighbour records or hazards, body frame
+        of a boat heading heading_rad), what its cameras still give: nothing in a
+        blackout; through fog, noise or low light what lies within the range at which
+        the camera path still finds a tag; in glare not what lies near the sun; with a
+        dirty lens not what lies behind a smudge (hil_sim/sensing/degraded_sight.py)."""
         if self.blacked_out:
             return []
-        visibility_m = self.fog_visibility_m
-        if not sightings or math.isinf(visibility_m):
+        conditions = self.camera_conditions
+        if not sightings or conditions.clear:
             return sightings
-        reach_m = fog_detection_range_m(visibility_m)
-        return [s for s in sightings if math.hypot(s.x_fwd_m, s.y_stbd_m) <= reach_m]
+        boat_id = self.faults[0].boat
+        reach_m, found = noise_sight(conditions.noise_sigma_dn) if conditions.noise_sigma_dn else (math.inf, 1.0)
+        if conditions.light_level < 1.0:
+            light_reach_m, light_found = light_sight(conditions.light_level)
+            reach_m, found = min(reach_m, light_reach_m), found * light_found
+        if not math.isinf(conditions.fog_visibility_m):
+            reach_m = min(reach_m, fog_detection_range_m(conditions.fog_visibility_m))
+        sun_azimuth_rad = math.radians(conditions.sun_azimuth_deg)
+        sun_elevation_rad = math.radians(conditions.sun_elevation_deg)
+        seen = []
+        for s in sightings:
+            bearing_rad = math.atan2(s.y_stbd_m, s.x_fwd_m)
+            if math.hypot(s.x_fwd_m, s.y_stbd_m) > reach_m:
+                continue
+            if found < 1.0 and draw("found", boat_id, s.capture_ms, _ident(s)) >= found:
+                continue
+            if conditions.glare_intensity and glare_blinds(
+                    conditions.glare_intensity, heading_rad + bearing_rad - sun_azimuth_rad, sun_elevation_rad):
+                continue
+            if conditions.dirt_coverage and smudge_hides(conditions.dirt_coverage, boat_id, bearing_rad):
+                continue
+            seen.append(s)
+        return seen
+
+
+def _ident(sighting: Sighting) -> int:
+    """What a sighting is of: a neighbour's id, or an obstacle's (negative)."""
+    neighbour = getattr(sighting, "neighbour_id", None)
+    return neighbour if neighbour is not None else -1 - int(getattr(sighting, "obstacle_id", 0))
 
 
 NO_FAULTS = FaultState()

@@ -81,6 +81,10 @@ REACTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "gps_loss": (("position_coasting", "position_uncertain_hold"), ("position_regained",)),
     "camera_blackout": (("sight_lost", "sight_hold"), ("sight_regained",)),
     "fog": (("sight_lost", "sight_hold"), ("sight_regained",)),
+    "sensor_noise": (("sight_lost", "sight_hold"), ("sight_regained",)),
+    "low_light": (("sight_lost", "sight_hold"), ("sight_regained",)),
+    "glare": (("sight_lost", "sight_hold"), ("sight_regained",)),
+    "dirty_lens": (("sight_lost", "sight_hold"), ("sight_regained",)),
 }
 
 

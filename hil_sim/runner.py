@@ -187,7 +187,7 @@ class SimRunner:
         for boat in self.boats:
             if not boat.camera_rig.due(self.sim_time_s) or boat.faults.blacked_out:
                 continue
-            boat.camera_rig.set_fog(boat.faults.fog_visibility_m)
+            boat.camera_rig.set_conditions(boat.faults.camera_conditions)
             if objects is None:            # one scene per instant, shared by every rig
                 objects = scene_objects(truths, self._cube, patches=self._obstacle_patches)
             for header, payload in boat.camera_rig.capture_due(self.sim_time_s, truths, self._cube, objects):
@@ -306,8 +306,8 @@ class SimRunner:
         for boat in self.boats:
             if boat.faults.disabled:
                 continue             # its process has stopped: nothing would read them
-            seen = boat.faults.sees(records[boat.boat_id])
-            near_hazards = boat.faults.sees(hazards.get(boat.boat_id))
+            seen = boat.faults.sees(records[boat.boat_id], boat.truth.heading_rad)
+            near_hazards = boat.faults.sees(hazards.get(boat.boat_id), boat.truth.heading_rad)
             header = observations_header_json(round(self.sim_time_s * 1000), seen, near_hazards)
             boat.perception_queue.append((deliver_at, header, b""))
             if self.relative_sensor.config.latency_s <= 0:

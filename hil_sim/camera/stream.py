@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from hil_sim.camera.conditions import CameraConditions
 from hil_sim.camera.renderer import CameraEffects, CameraRenderer
 from hil_sim.camera.scene import SceneObject, body_pose, boat_object, cube_object
 from hil_sim.truth import VehicleTruth
@@ -53,6 +54,21 @@ def scene_objects(truths: dict[int, VehicleTruth], cube: CubePlacement | None = 
     return objects
 
 
+def effects_under(effects: CameraEffects, conditions: CameraConditions) -> CameraEffects:
+    """A camera's own effects in these conditions: its read noise raised to the
+    conditions' (never lowered), dimmed to their light level, in their fog, glare
+    and dirt."""
+    if conditions.clear:
+        return effects
+    out = replace(effects, fog_visibility_m=conditions.fog_visibility_m,
+                  read_noise_dn=max(effects.read_noise_dn, conditions.noise_sigma_dn),
+                  glare_intensity=conditions.glare_intensity, sun_azimuth_deg=conditions.sun_azimuth_deg,
+                  sun_elevation_deg=conditions.sun_elevation_deg, dirt_coverage=conditions.dirt_coverage)
+    if conditions.light_level < 1.0:
+        out = out.dimmed(effects.light_level * conditions.light_level)
+    return out
+
+
 class CameraRig:
     def __init__(self, boat_id: int, cameras: list[RigCamera], seed: int = 0):
         names = [c.camera.name for c in cameras]
@@ -65,11 +81,12 @@ class CameraRig:
         self._rng = np.random.default_rng(seed)
         self._next_index = [0 for _ in cameras]
 
-    def set_fog(self, visibility_m: float) -> None:
-        """Every camera of the rig in fog of this visibility (inf: clear air)."""
+    def set_conditions(self, conditions: CameraConditions) -> None:
+        """Every camera of the rig in these conditions (CLEAR: its own effects)."""
         for i, renderer in enumerate(self.renderers):
-            if renderer.effects.fog_visibility_m != visibility_m:
-                self.renderers[i] = renderer.with_effects(replace(renderer.effects, fog_visibility_m=visibility_m))
+            wanted = effects_under(self.cameras[i].effects, conditions)
+            if renderer.effects != wanted:
+                self.renderers[i] = renderer.with_effects(wanted)
 
     def due(self, now_s: float) -> list[int]:
         """Indices of the cameras with a capture at or before now_s not yet taken."""

@@ -16,7 +16,11 @@ from hil_sim.scenario import ScenarioError, load_scenario, resolve_scenario_path
                                   "thruster:1:0:60:mode=weak,value=0.25",
                                   "fog:2:20:60:visibility_m=10.0", "camera_blackout:1:3:9",
                                   "link_delay:1:20:60:delay_ms=300", "gust:1:20:40:speed_mps=8",
-                                  "gust:2:5::speed_mps=6.5,direction_deg=270", "disable:3:40"])
+                                  "gust:2:5::speed_mps=6.5,direction_deg=270", "disable:3:40",
+                                  "sensor_noise:1:5:9:sigma_dn=40", "low_light:2:5::light_level=0.03",
+                                  "glare:1:5:9:intensity=5,sun_azimuth_deg=120",
+                                  "glare:1:5:9:intensity=2.5,sun_azimuth_deg=0,sun_elevation_deg=30",
+                                  "dirty_lens:3:0:20:coverage=0.5"])
 def test_the_command_line_form_reads_back_to_the_same_fault(text):
     fault = fault_from_text(text)
     assert fault_from_text(fault_text(fault)) == fault
@@ -51,6 +55,18 @@ def test_a_fault_without_an_end_lasts_the_run():
     ("gust:1:2:3:speed_mps=8,direction_deg=360", "direction_deg: expected the direction it blows from"),
     ("gust:1:2:3:speed_mps=8,direction_deg=east", "direction_deg: expected a number"),
     ("gust:1:2:3:speed_mps=8,delay_ms=3", "delay_ms: unknown key for a gust fault"),
+    ("sensor_noise:1:2:3", "sigma_dn: missing"),
+    ("sensor_noise:1:2:3:sigma_dn=0", "sigma_dn: expected a noise sd in grey levels in (0, 255]"),
+    ("sensor_noise:1:2:3:sigma_dn=loud", "sigma_dn: expected a number"),
+    ("low_light:1:2:3:light_level=0", "light_level: expected a fraction of daylight in (0, 1]"),
+    ("low_light:1:2:3:light_level=1.5", "light_level: expected a fraction of daylight in (0, 1]"),
+    ("glare:1:2:3:sun_azimuth_deg=90", "intensity: missing"),
+    ("glare:1:2:3:intensity=20,sun_azimuth_deg=90", "intensity: expected a veil at the sun"),
+    ("glare:1:2:3:intensity=2", "sun_azimuth_deg: missing"),
+    ("glare:1:2:3:intensity=2,sun_azimuth_deg=360", "sun_azimuth_deg: expected the sun's azimuth in deg in [0, 360)"),
+    ("glare:1:2:3:intensity=2,sun_azimuth_deg=9,sun_elevation_deg=-5", "sun_elevation_deg: expected the sun's"),
+    ("dirty_lens:1:2:3:coverage=1.2", "coverage: expected a fraction of the lens in (0, 1]"),
+    ("dirty_lens:1:2:3:coverage=0.5,sigma_dn=3", "sigma_dn: unknown key for a dirty_lens fault"),
 ])
 def test_a_bad_fault_is_refused_with_the_key_named(text, names):
     with pytest.raises(FaultError) as error:
@@ -122,6 +138,43 @@ def test_the_state_of_a_boat_says_what_its_link_and_cameras_do():
     state = schedule.at(1, 0.5)
     assert state.sees([near, far]) == [near] and state.sees(None) is None
     assert FaultSchedule([Fault("camera_blackout", 1, 0.0)]).at(1, 1.0).sees([near]) == []
+
+
+class _Seen:
+    def __init__(self, x, y, capture_ms=0, neighbour_id=2):
+        self.x_fwd_m, self.y_stbd_m = x, y
+        self.capture_ms, self.neighbour_id = capture_ms, neighbour_id
+
+
+def test_the_camera_faults_give_the_worst_of_each_degradation_and_filter_what_is_seen():
+    from hil_sim.camera.conditions import CLEAR
+    state = FaultSchedule([fault_from_text("sensor_noise:1:0:10:sigma_dn=30"),
+                           fault_from_text("sensor_noise:1:0:10:sigma_dn=40"),
+                           fault_from_text("low_light:1:0:10:light_level=0.08"),
+                           fault_from_text("glare:1:0:10:intensity=5,sun_azimuth_deg=90")]).at(1, 1.0)
+    c = state.camera_conditions
+    assert (c.noise_sigma_dn, c.light_level, c.glare_intensity, c.sun_azimuth_deg) == (40.0, 0.08, 5.0, 90.0)
+    assert FaultSchedule([]).at(1, 1.0).camera_conditions is CLEAR
+    # heading east (the sun's azimuth): what lies ahead is in the glare, what lies astern is not
+    near_ahead, near_astern, far_astern = _Seen(3.0, 0.0), _Seen(-3.0, 0.0), _Seen(-20.0, 0.0)
+    seen = state.sees([near_ahead, near_astern, far_astern], heading_rad=math.pi / 2)
+    assert seen == [near_astern]              # sigma 40: found out to 17 m
+    assert state.sees([near_ahead], heading_rad=-math.pi / 2) == [near_ahead]
+
+
+def test_a_dirty_lens_hides_the_same_bearings_every_time():
+    state = FaultSchedule([fault_from_text("dirty_lens:2:0::coverage=0.5")]).at(2, 1.0)
+    ring = [_Seen(5.0 * math.cos(math.radians(a)), 5.0 * math.sin(math.radians(a))) for a in range(0, 360, 5)]
+    seen = state.sees(ring)
+    assert 0 < len(seen) < len(ring) and state.sees(ring, heading_rad=1.0) == seen
+
+
+def test_heavy_noise_misses_a_share_of_frames_the_same_in_every_run():
+    state = FaultSchedule([fault_from_text("sensor_noise:1:0::sigma_dn=60")]).at(1, 1.0)
+    frames = [[_Seen(3.0, 0.0, capture_ms=100 * k, neighbour_id=n) for n in (2, 3)] for k in range(200)]
+    found = [len(state.sees(frame)) for frame in frames]
+    assert sum(found) / 400 == pytest.approx(0.42, abs=0.07)
+    assert found == [len(state.sees(frame)) for frame in frames]
 
 
 def test_a_disabled_bay_stays_disabled_from_its_start():

@@ -93,3 +93,19 @@ def test_a_dirty_lens_and_glare_reach_the_rendered_frame():
     assert glare.mean() > clean.mean() + 20
     with pytest.raises(ValueError, match="dirt_coverage"):
         CameraEffects(dirt_coverage=1.5)
+
+
+def test_a_rig_renders_its_faults_conditions_and_returns_to_its_own_effects():
+    from hil_sim.camera.conditions import CLEAR, CameraConditions
+    from hil_sim.camera.stream import CameraRig, RigCamera, effects_under
+    rig = CameraRig(1, [RigCamera(CAM)], seed=2)
+    own = rig.renderers[0].effects
+    rig.set_conditions(CameraConditions(noise_sigma_dn=40.0, light_level=0.25, dirt_coverage=0.3,
+                                        glare_intensity=2.0, sun_azimuth_deg=45.0))
+    e = rig.renderers[0].effects
+    assert (e.read_noise_dn, e.light_level, e.gain, e.dirt_coverage, e.glare_intensity, e.sun_azimuth_deg) == \
+        (40.0, 0.25, 4.0, 0.3, 2.0, 45.0)
+    rig.set_conditions(CLEAR)
+    assert rig.renderers[0].effects == own and effects_under(own, CLEAR) is own
+    # a camera noisier than the fault keeps its own noise
+    assert effects_under(replace(own, read_noise_dn=50.0), CameraConditions(noise_sigma_dn=20.0)).read_noise_dn == 50.0

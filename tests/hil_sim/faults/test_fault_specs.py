@@ -184,3 +184,14 @@ def test_a_disabled_bay_stays_disabled_from_its_start():
     assert disabled_bays([fault, Fault("disable", 3, 20.0), Fault("link_drop", 2, 1.0, 2.0)]) == {3: 20.0}
     state = FaultSchedule([fault]).at(3, 41.0)
     assert state.disabled and state.link_dropped and not FaultSchedule([fault]).at(3, 39.0).disabled
+
+
+def test_a_scenario_file_gives_the_camera_faults_with_their_keys_named():
+    faults = faults_from_list([{"kind": "glare", "boat": 1, "start_s": 5, "end_s": 9, "intensity": 4,
+                                "sun_azimuth_deg": 200},
+                               {"kind": "dirty_lens", "boat": 2, "start_s": 0, "coverage": 0.3}], [1, 2])
+    assert faults[0].sun_elevation_deg == 10.0 and faults[1].coverage == 0.3 and math.isinf(faults[1].end_s)
+    with pytest.raises(FaultError, match=r"^faults\[0\]\.light_level: expected a fraction of daylight"):
+        faults_from_list([{"kind": "low_light", "boat": 1, "start_s": 0, "light_level": 0}], [1])
+    with pytest.raises(FaultError, match=r"^faults\[0\]\.sigma: unknown key for a sensor_noise fault"):
+        faults_from_list([{"kind": "sensor_noise", "boat": 1, "start_s": 0, "sigma_dn": 9, "sigma": 9}], [1])

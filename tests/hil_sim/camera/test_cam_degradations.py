@@ -109,3 +109,12 @@ def test_a_rig_renders_its_faults_conditions_and_returns_to_its_own_effects():
     assert rig.renderers[0].effects == own and effects_under(own, CLEAR) is own
     # a camera noisier than the fault keeps its own noise
     assert effects_under(replace(own, read_noise_dn=50.0), CameraConditions(noise_sigma_dn=20.0)).read_noise_dn == 50.0
+
+
+def test_every_degradation_repeats_for_a_seed():
+    truth = VehicleTruth(0.0, 5.0 + CAM.mount.x_m, 1.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    effects = replace(CameraEffects().dimmed(0.2), read_noise_dn=12.0, glare_intensity=2.0, sun_azimuth_deg=20.0,
+                      dirt_coverage=0.3)
+    frames = [CameraRenderer(CAM, effects, seed=4).render(body_pose(0.0, 0.0, 0.0), [boat_object(2, truth)], 0.1,
+                                                          rng=np.random.default_rng(9)) for _ in range(2)]
+    assert np.array_equal(*frames)

@@ -42,7 +42,8 @@ from dataclasses import dataclass, replace
 from typing import Any, Callable, Iterable, Protocol, Sequence
 
 from hil_sim.camera.conditions import CLEAR, CameraConditions
-from hil_sim.sensing.degraded_sight import GLARE_INTENSITY_MAX, draw, glare_blinds, light_sight, noise_sight, smudge_hides
+from hil_sim.sensing.degraded_sight import (GLARE_INTENSITY_MAX, draw, glare_blinds, light_sight, noise_sight,
+                                            smudge_hides)
 from hil_sim.sensing.fog import fog_detection_range_m
 
 KINDS = ("link_drop", "link_delay", "gps_loss", "thruster", "camera_blackout", "fog", "sensor_noise", "low_light",
@@ -412,8 +413,9 @@ class FaultState:
         """Of what the `sensor` model sensed (neighbour records or hazards, body frame
         of a boat heading heading_rad), what its cameras still give: nothing in a
         blackout; through fog, noise or low light what lies within the range at which
-        the camera path still finds a tag; in glare not what lies near the sun; with a
-        dirty lens not what lies behind a smudge (hil_sim/sensing/degraded_sight.py)."""
+        the camera path still finds a tag (heavy noise and low light also miss a share
+        of those); in glare not what lies near the sun; with a dirty lens not what lies
+        behind a smudge (hil_sim/sensing/degraded_sight.py)."""
         if self.blacked_out:
             return []
         conditions = self.camera_conditions

@@ -107,14 +107,17 @@ def boat_events(out_dir: Path, boat_id: int) -> list[dict[str, Any]]:
     return events
 
 
+def _first_event(events: list[dict[str, Any]], names: tuple[str, ...], after_s: float) -> dict[str, Any] | None:
+    return next((e for e in events if e["event"] in names and e["t_s"] >= after_s - 1e-9), None)
+
+
 def reaction_figures(fault: Fault, events: list[dict[str, Any]]) -> dict[str, Any]:
     """When the boat noticed the fault (its first reaction event after the fault
     began) and when it had got over it (its first recovery event after that), both
     from the fault's start."""
     reacts, recovers = REACTIONS[fault.kind]
-    reaction = next((e for e in events if e["event"] in reacts and e["t_s"] >= fault.start_s - 1e-9), None)
-    recovery = None if reaction is None else next(
-        (e for e in events if e["event"] in recovers and e["t_s"] >= reaction["t_s"]), None)
+    reaction = _first_event(events, reacts, fault.start_s)
+    recovery = None if reaction is None else _first_event(events, recovers, reaction["t_s"])
     figures = {
         **fault.describe(),
         "reaction": None if reaction is None else reaction["event"],
@@ -123,10 +126,22 @@ def reaction_figures(fault: Fault, events: list[dict[str, Any]]) -> dict[str, An
     }
     if fault.kind == "thruster":
         # a pod is evened out first and found dead by the response, so the verdict can come later
-        dead = next((e for e in events if e["event"] == "thruster_dead" and e["t_s"] >= fault.start_s - 1e-9),
-                    None)
+        dead = _first_event(events, ("thruster_dead",), fault.start_s)
         figures["time_to_dead_s"] = None if dead is None else round(dead["t_s"] - fault.start_s, 3)
     return figures
+
+
+def dock_gps_loss_figures(fault: Fault, events: list[dict[str, Any]]) -> dict[str, Any]:
+    """A dock boat's lost fix beyond its reaction: when it stopped (its estimate's
+    1-sigma past the mission's bound), when it drove on, and whether it docked
+    (its mission's `mission_complete`), the times from the fault's start."""
+    hold = _first_event(events, ("position_uncertain_hold",), fault.start_s)
+    resumed = None if hold is None else _first_event(events, ("dock_resumed",), hold["t_s"])
+    return {
+        "time_to_hold_s": None if hold is None else round(hold["t_s"] - fault.start_s, 3),
+        "time_to_resume_s": None if resumed is None else round(resumed["t_s"] - fault.start_s, 3),
+        "docked": _first_event(events, ("mission_complete",), 0.0) is not None,
+    }
 
 
 def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path) -> dict[str, Any]:
@@ -144,7 +159,10 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
             figures.append(link_drop_figures(fault, samples, spec, _output_mode(spec, out_dir),
                                              scenario.control_period_s))
         elif fault.kind in REACTIONS:
-            figures.append(reaction_figures(fault, boat_events(out_dir, fault.boat)))
+            events = boat_events(out_dir, fault.boat)
+            figures.append(reaction_figures(fault, events))
+            if fault.kind == "gps_loss" and (spec.boat_config.get("mission") or {}).get("type") == "dock":
+                figures[-1].update(dock_gps_loss_figures(fault, events))
         else:
             figures.append(fault.describe())
     out: dict[str, Any] = {"faults": figures}
@@ -163,4 +181,11 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
         out["time_to_react_s"] = max((f["time_to_react_s"] for f in reacted), default=None)
         recovered = [f["time_to_recover_s"] for f in reacted]
         out["time_to_recover_s"] = None if not reacted or None in recovered else max(recovered)
+    docks = [f for f in figures if "docked" in f]
+    if docks:
+        holds = [f["time_to_hold_s"] for f in docks if f["time_to_hold_s"] is not None]
+        out["time_to_hold_s"] = max(holds, default=None)
+        resumes = [f["time_to_resume_s"] for f in docks if f["time_to_hold_s"] is not None]
+        out["time_to_resume_s"] = None if not holds or None in resumes else max(resumes)
+        out["docked"] = all(f["docked"] for f in docks)
     return out

@@ -41,7 +41,7 @@ from dataclasses import dataclass, field, replace
 
 from onboard.control.own_state import OwnState
 from onboard.estimation import (EkfConfig, EkfEstimate, EwmaBaseline, EwmaConfig, EwmaEstimate,
-                                OwnStateEKF, own_state_from_ekf)
+                                MotionInput, OwnStateEKF, own_state_from_ekf)
 from onboard.perception.attitude_history import AttitudeHistory
 from onboard.perception.cube import CubeFix
 from onboard.perception.frame import Frame, FrameError, frame_from_packet
@@ -238,6 +238,11 @@ class Localiser:
             if ekf is self.ekf:
                 outcome = result
         return outcome
+
+    def set_surge_command(self, time_s: float, speed_mps: float | None) -> None:
+        """The speed through the water the boat is told to make from time_s on, for
+        the EKF's prediction (None: constant velocity, the default)."""
+        self.ekf.set_command(time_s, MotionInput(surge_cmd_mps=speed_mps))
 
     def process_packet(self, packet: Packet, offset_ms: int) -> FrameResult:
         return self._use(self.front_end.process_packet(packet, offset_ms))

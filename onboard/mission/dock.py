@@ -20,6 +20,7 @@ from onboard.config_reader import Section, build, read_dataclass
 from onboard.control.own_state import AttitudeState
 from onboard.localisation import GpsFixReader, LocalisationEstimate, Localiser, VisionFrontEnd
 from onboard.mission.base import Guidance, Mission, PoseEstimate, attitude_log_fields
+from onboard.mission.dock_events import DockFixWatch
 from onboard.mission.dock_guidance import (ApproachConfig, CubePose, DockConfig, DockGuidance, DockStatus,
                                            HoldConfig, SearchConfig)
 from onboard.perception.config import seen_through
@@ -30,6 +31,8 @@ _OTHER_MISSION_KEYS = ("waypoints_ned_m", "speed_mps", "start_from_current_posit
 # The localiser takes every GNSS fix (GPS_RAW_INT) once; 5 Hz is a u-blox M8's
 # default navigation rate and the emulator's SIM_GPS_HZ.
 _GPS_RATE_HZ = 5.0
+# Five fixes missed in a row is a lost fix, not a late one.
+_GPS_LOST_AFTER_S = 5.0 / _GPS_RATE_HZ
 
 
 @dataclass(frozen=True, slots=True)
@@ -110,6 +113,7 @@ class DockMission(Mission):
         self.localiser = Localiser(VisionFrontEnd(boat.vision, boat.boat_id), est.ekf, est.ewma,
                                    gps_only_baseline=est.gps_only_baseline)
         self.gps = GpsFixReader()
+        self.fix_watch = DockFixWatch(_GPS_LOST_AFTER_S)
         self.estimate: LocalisationEstimate | None = None
         self.status: DockStatus | None = None
         self._tick_frames = 0
@@ -161,8 +165,20 @@ class DockMission(Mission):
         ekf = est.ekf
         current = None if ekf is None or ekf.current_north_mps is None else (
             ekf.current_north_mps, ekf.current_east_mps)
+        phase_before = self.guidance.phase
         self.status = status = self.guidance.step(now_s, attitude, est.own_state, est.position_sigma_m,
                                                   current, dt_s)
+        last_fix = self.gps.last_fix
+        was_coasting = self.fix_watch.coasting
+        for event in self.fix_watch.step(now_s, None if last_fix is None else last_fix.time_s, phase_before,
+                                         status.phase, est.position_sigma_m):
+            self.host.emit(event.event, event.message, **event.fields)
+        if self.fix_watch.coasting:
+            # Without fixes the velocity is observed by nothing: the EKF predicts
+            # with the speed the boat was told to make (stopped in reacquire).
+            self.localiser.set_surge_command(now_s, status.speed_cmd_mps if status.active else 0.0)
+        elif was_coasting:
+            self.localiser.set_surge_command(now_s, None)
         return Guidance(status.active and status.heading_cmd_rad is not None, status.heading_cmd_rad,
                         status.speed_cmd_mps)
 
@@ -263,6 +279,7 @@ class DockMission(Mission):
     def reset(self) -> None:
         self.localiser.reset()
         self.gps.reset()
+        self.fix_watch = DockFixWatch(_GPS_LOST_AFTER_S)
 
     def close(self) -> None:
         self.localiser.front_end.close()

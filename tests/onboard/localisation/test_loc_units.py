@@ -92,3 +92,40 @@ def test_without_cube_fixes_the_fused_filter_is_the_gps_only_one():
     assert est.gps_only is not None
     assert est.ekf.north_m == est.gps_only.north_m and est.ekf.east_m == est.gps_only.east_m
     assert est.ekf.north_m == pytest.approx(5.0, abs=0.5)
+
+
+def _drive_then_lose_gps(command_when_lost):
+    """A boat heading north at 1 m/s on 5 Hz GPS for 20 s; the fixes stop and it is
+    told to stop (a bay's ~3 s surge lag carries it ~3 m on). The estimate 15 s later."""
+    loc = _localiser()
+    for k in range(700):
+        t_ms = k * 50
+        t_s = t_ms / 1000.0
+        loc.add_attitude(t_ms, 0.0, 0.0, 0.0, 0.0)
+        if t_s < 20.0 and k % 4 == 0:
+            loc.add_gps(t_s, t_s * 1.0, 0.0, vel_north_mps=1.0, vel_east_mps=0.0)
+        if t_s >= 20.0 and k % 2 == 0 and command_when_lost:
+            loc.set_surge_command(t_s, 0.0)
+    return loc.estimate(35.0).ekf
+
+
+def test_told_it_stopped_the_coasting_estimate_stops_too_and_its_covariance_still_grows():
+    blind = _drive_then_lose_gps(command_when_lost=False)
+    told = _drive_then_lose_gps(command_when_lost=True)
+    assert blind.north_m > 30.0                    # carried on at the last velocity, 10+ m out
+    assert told.north_m == pytest.approx(23.0, abs=1.0)   # the model's 3 s surge lag
+    assert abs(told.vel_north_mps) < 0.1
+    assert told.position_sigma_m > 1.0             # 15 s without a fix: no longer localised
+
+
+def test_no_command_is_the_constant_velocity_model():
+    loc = _localiser()
+    loc.add_attitude(0, 0.0, 0.0, 0.0, 0.0)
+    loc.add_gps(0.0, 0.0, 0.0)
+    loc.set_surge_command(0.5, None)
+    loc.add_attitude(1000, 0.0, 0.0, 0.0, 0.0)
+    ref = _localiser()
+    ref.add_attitude(0, 0.0, 0.0, 0.0, 0.0)
+    ref.add_gps(0.0, 0.0, 0.0)
+    ref.add_attitude(1000, 0.0, 0.0, 0.0, 0.0)
+    assert loc.estimate(2.0).ekf.position_sigma_m == ref.estimate(2.0).ekf.position_sigma_m

@@ -49,6 +49,30 @@ def test_gps_loss_coasts_slows_holds_and_takes_the_line_up_again(tmp_path):
     assert metrics["cross_track_max_m"] < 5.0
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(1800)
+def test_the_dock_loses_gps_mid_approach_coasts_stops_past_its_bound_and_docks(tmp_path):
+    # ~190 s of camera fidelity: slow; the default suite has the watch, the
+    # coasting EKF and the figures as pure tests
+    import json
+    metrics = run_swarm("dock-gps-loss", tmp_path, 22850, "--no-plots", timeout_s=1700)
+    assert metrics["ended_by"] == "station_held" and metrics["docked"] is True
+    (fault,) = metrics["faults"]
+    assert fault["reaction"] == "position_coasting"
+    assert metrics["time_to_react_s"] <= 1.5                 # five missed fixes at 5 Hz
+    assert 3.0 < metrics["time_to_hold_s"] < 30.0            # stopped while the fix was still lost
+    assert 30.0 <= metrics["time_to_recover_s"] <= 31.0      # the fix returns at 30 s
+    assert metrics["time_to_recover_s"] <= metrics["time_to_resume_s"] <= metrics["time_to_recover_s"] + 1.0
+    assert metrics["hold_rms_m"] < 0.3
+    ticks = [json.loads(line) for line in (tmp_path / "boat-1.jsonl").read_text().splitlines()
+             if '"type":"tick"' in line]
+    lost = [t for t in ticks if t.get("ready") and fault["start_s"] + 1.5 <= t["t_s"] < fault["end_s"]]
+    sigmas = [t["est_sigma_m"] for t in lost]
+    assert all(b >= a for a, b in zip(sigmas, sigmas[1:])) and sigmas[-1] > 2.0   # grew all the while
+    assert {t["phase"] for t in lost if t["est_sigma_m"] > 2.0} == {"reacquire"}
+    assert all(t["speed_cmd_mps"] == 0.0 for t in lost if t["phase"] == "reacquire")
+
+
 def test_camera_blackout_slows_holds_and_rejoins(tmp_path):
     metrics = run_swarm("camera-blackout", tmp_path, 20950, "--no-plots")
     assert_converged(metrics)

@@ -143,6 +143,13 @@ def obstacle_figures(obstacles, positions, hull_radius_m: float) -> dict[str, An
             "min_obstacle_distance_m": None if smallest == math.inf else round(smallest, 3)}
 
 
+def line_scoring(scenario: Scenario) -> tuple[float, float]:
+    """(settle_along_track_m, end_margin_m): the part of a line its cross-track is scored on."""
+    settle = float(scenario.metrics.get("settle_along_track_m", DEFAULT_SETTLE_ALONG_TRACK_M))
+    margin = float(scenario.metrics.get("end_margin_m", scenario.end.radius_m + 2.0))
+    return settle, margin
+
+
 def _output_modes(scenario: Scenario, out_dir: Path) -> list[str]:
     """What the boats ran: their config files in the run folder, else the scenario."""
     modes = set()
@@ -182,8 +189,7 @@ def compute_metrics(scenario: Scenario, out_dir: Path, completed: bool = True) -
         from hil_sim.metrics_dock import dock_figures
         metrics.update(dock_figures(scenario, out_dir))
     elif kind == "line":
-        settle = float(scenario.metrics.get("settle_along_track_m", DEFAULT_SETTLE_ALONG_TRACK_M))
-        margin = float(scenario.metrics.get("end_margin_m", scenario.end.radius_m + 2.0))
+        settle, margin = line_scoring(scenario)
         per_boat = {}
         for spec in scenario.boats:
             waypoints = spec.boat_config["mission"]["waypoints_ned_m"]

@@ -139,6 +139,13 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
         if fault.kind == "link_drop":
             figures.append(link_drop_figures(fault, samples, spec, _output_mode(spec, out_dir),
                                              scenario.control_period_s))
+        elif fault.kind == "gust" and scenario.metrics.get("kind", "line") == "line":
+            from hil_sim.metrics import line_scoring
+            from hil_sim.metrics_gust import DEFAULT_BACK_WITHIN_M, gust_line_figures
+            settle, margin = line_scoring(scenario)
+            figures.append(gust_line_figures(
+                fault, samples, spec.boat_config["mission"]["waypoints_ned_m"], settle, margin,
+                float(scenario.metrics.get("back_within_m", DEFAULT_BACK_WITHIN_M))))
         elif fault.kind in REACTIONS:
             figures.append(reaction_figures(fault, boat_events(out_dir, fault.boat)))
         else:
@@ -159,4 +166,11 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
         out["time_to_react_s"] = max((f["time_to_react_s"] for f in reacted), default=None)
         recovered = [f["time_to_recover_s"] for f in reacted]
         out["time_to_recover_s"] = None if not reacted or None in recovered else max(recovered)
+    gusts = [f for f in figures if "push_off_max_m" in f]
+    if gusts:
+        pushes = [f["push_off_max_m"] for f in gusts]
+        out["push_off_max_m"] = None if None in pushes else max(pushes)
+        for key in ("back_within_s", "time_to_recover_s"):
+            values = [f[key] for f in gusts]
+            out.setdefault(key, None if None in values else max(values))
     return out

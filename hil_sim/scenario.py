@@ -322,7 +322,7 @@ def _listed_boats(top: "_Reader", path: Path, shared_boat_config: dict[str, Any]
 
 # What each kind of metrics.json reads from the scenario's `metrics:` (hil_sim/metrics.py).
 METRICS_KEYS: dict[str, tuple[str, ...]] = {
-    "line": ("settle_along_track_m", "end_margin_m"),
+    "line": ("settle_along_track_m", "end_margin_m", "back_within_m"),
     "formation": ("tolerance_m", "hull_radius_m"),
     "dock": (),
 }

@@ -54,19 +54,27 @@ def test_the_hull_drifts_further_downwind_while_the_gust_blows():
     assert across.north_m < -1.0 and abs(vessel.north_m) < 0.5
 
 
-def test_the_line_bay_is_pushed_off_by_a_gust_and_takes_the_line_up_again(tmp_path):
-    metrics = run_swarm("line", tmp_path, 21350, "--no-plots", "--duration", "45",
-                        "--fault", "gust:1:10:20:speed_mps=10")
+def test_the_gust_scenario_pushes_the_bay_off_and_it_takes_the_line_up_again(tmp_path):
+    """`scarab swarm gust`, cut 30 s after the gust (the line is not finished by then):
+    its figures say how far it was set off and when it was back."""
+    metrics = run_swarm("gust", tmp_path, 21350, "--no-plots", "--duration", "90")
     assert metrics["lockstep_timeouts"] == 0
-    steps = [json.loads(line) for line in (tmp_path / "sim.jsonl").read_text().splitlines()
-             if line.startswith('{"t":')]
-    assert {"fault_start", "fault_end"} <= {json.loads(line).get("event") for line in
-                                           (tmp_path / "sim.jsonl").read_text().splitlines()}
+    lines = (tmp_path / "sim.jsonl").read_text().splitlines()
+    steps = [json.loads(line) for line in lines if line.startswith('{"t":')]
+    assert {"fault_start", "fault_end"} <= {json.loads(line).get("event") for line in lines}
     wind = {round(s["t"], 1): s["wind_ned_mps"][1] for s in steps}
     # the gusty 5 m/s easterly plus 10 m/s from the east, then without
-    assert 1.0 < -wind[15.0] - 10.0 < 9.0 and 1.0 < -wind[25.0] < 9.0
+    assert 1.0 < -wind[50.0] - 10.0 < 9.0 and 1.0 < -wind[65.0] < 9.0
     off_m = {round(s["t"], 1): abs(s["east_m"]) for s in steps}
-    before = max(off_m[t] for t in off_m if 5.0 <= t < 10.0)
-    pushed = max(off_m[t] for t in off_m if 10.0 <= t < 25.0)
-    after = max(off_m[t] for t in off_m if 40.0 <= t < 45.0)
-    assert pushed > before + 0.5 and after < pushed / 2
+    before = max(off_m[t] for t in off_m if 30.0 <= t < 40.0)
+    (gust,) = metrics["faults"]
+    assert gust["kind"] == "gust" and gust["back_within_m"] == 1.0
+    # the push is the run's largest cross-track, well past what the wind alone gives
+    assert metrics["push_off_max_m"] == gust["push_off_max_m"] == pytest.approx(metrics["cross_track_max_m"], abs=1e-3)
+    assert metrics["push_off_max_m"] > before + 3.0
+    assert 0.0 < gust["push_off_at_s"] <= 25.0
+    # back within 1 m after the gust; within it for good by the cut
+    assert metrics["back_within_s"] is not None and 0.0 <= metrics["back_within_s"] < 15.0
+    assert metrics["time_to_recover_s"] is not None
+    assert metrics["back_within_s"] <= metrics["time_to_recover_s"] < 30.0
+    assert max(off_m[t] for t in off_m if 60.0 + metrics["time_to_recover_s"] <= t) <= 1.0 + 1e-6

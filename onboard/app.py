@@ -188,7 +188,7 @@ class BoatProcess:
             if boat_ms is not None:
                 self.inputs.observe(kind, boat_ms)
             self.mission.on_message(msg, kind, boat_ms)
-            self.client.handle_message(msg)
+            self.client.handle_message(msg, self.clock.latest_ms)
             if self.comms is not None:
                 self.comms.observe(msg, kind)
         except Exception as exc:  # one bad message must not stop the reader

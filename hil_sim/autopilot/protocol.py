@@ -4,7 +4,7 @@ built in telemetry.py). Pure: takes decoded pymavlink messages and sim time, ret
 pymavlink message objects (the shell packs and sends them).
 
 ArduPilot sources followed: libraries/GCS_MAVLink/GCS_Common.cpp (heartbeat,
-commands, params, streams, RC override, MANUAL_CONTROL, SET_MODE),
+commands, params, streams, RC override, MANUAL_CONTROL, SET_MODE, TIMESYNC),
 Rover/GCS_Mavlink.cpp (SET_POSITION_TARGET_LOCAL_NED, SET_ATTITUDE_TARGET),
 Rover/defines.h (type-mask bits).
 """
@@ -153,6 +153,15 @@ class AutopilotCore:
                                         self.params.get_int(f"RC{ch}_MAX"))
             v.rc.set_override(ch - 1, pwm, self.now_s)
         v.gcs_last_seen_s = self.now_s
+
+    # --- TIMESYNC
+    def _on_timesync(self, msg) -> None:
+        """GCS_MAVLINK::handle_timesync: a request (tc1 = 0) is answered with ts1 as
+        it came and tc1 our time at its receipt, in ns since boot; anything else is
+        an answer to a request of our own, which the emulator never sends."""
+        if msg.tc1 != 0:
+            return
+        self.outbox.append(mav.MAVLink_timesync_message(int(round(self.now_s * 1e9)), int(msg.ts1)))
 
     # --- modes
     def _on_set_mode(self, msg) -> None:

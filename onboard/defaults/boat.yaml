@@ -26,6 +26,9 @@ autopilot:
   auto_arm: false
   retry_initial_s: 1.0         # first retry of a refused/unanswered mode or arm request
   retry_max_s: 8.0             # retries back off (doubling) up to this
+  timesync_period_s: 1.0       # TIMESYNC requests: the link's round trip (0: none)
+  link_failsafe_s: 6.5         # FS_GCS_TIMEOUT + FS_TIMEOUT: a failsafe on a link this slow is the link's doing
+  reclaim_round_trip_s: 1.0    # ...and the mode is claimed back once the round trip is under this
 
 # steer_throttle: our heading/speed controllers -> RC_CHANNELS_OVERRIDE (autopilot in MANUAL;
 #                 the autopilot's SYSID_MYGCS must equal boat_id, see firmware_params/)

@@ -23,6 +23,11 @@ mode switch, ground station) or a failsafe the operator must see: the process
 logs it, hands the RC channels back and does not fight for control until the
 link is lost and regained or the process restarts; if the autopilot returns to
 the wanted mode, armed, by itself (a person's switch back), control resumes.
+One exception: a change the autopilot's failsafe made (its "GCS/Radio Failsafe"
+text, or MAV_STATE_CRITICAL) on a link whose round trip, measured with TIMESYNC,
+was over the failsafe time is the link's doing, not a person's: the process says
+so, waits until the round trip is back under `reclaim_round_trip_s` and claims
+again (onboard/link/failsafe_hold.py).
 
 A client that does not take control (the idle mission) never claims: it never
 asks for a mode or arming and always hands the RC channels back. When the
@@ -30,10 +35,10 @@ mission is over the client stands down (`stand_down`): it asks for HOLD, and
 disarms if told to, and never claims again, whatever the link does.
 
 It runs past 400 lines because the control policy is one state machine: claiming,
-a loss confirmed by two heartbeats, a hiccup in wall or autopilot time, a hand-over
-and a reclaim all read and write the same few fields, and the messages that ask
-for control are how its transitions act; split, each half would reach into the
-other's state.
+a loss confirmed by two heartbeats, a hiccup in wall or autopilot time, a hand-over,
+a failsafe on a slow link and a reclaim all read and write the same few fields,
+and the messages that ask for control are how its transitions act; split, each
+half would reach into the other's state.
 """
 from __future__ import annotations
 
@@ -46,7 +51,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from onboard.link.config import AutopilotConfig
 from onboard.control.output import Command, RcOverrideCommand, VelocityCommand
+from onboard.link.failsafe_hold import FailsafeHold, says_link_failsafe
 from onboard.link.mavlink_connection import MavlinkConnection
+from onboard.link.round_trip import RoundTrip
 
 # ArduPilot Rover custom_mode numbers (ArduPilot Rover mode.h / MAVLink ROVER_MODE enum).
 ROVER_MODES = {
@@ -175,6 +182,13 @@ class AutopilotClient:
         self._statustexts: deque[tuple[float, int, str]] = deque(maxlen=20)
         self._pending: dict[int, float] = {}
         self._other_autopilots: set[int] = set()
+        self.round_trip = RoundTrip()
+        self._round_trip_long = False    # reported over reclaim_round_trip_s, not yet back under
+        self._last_timesync_boat_s: float | None = None
+        self._now_ms: int | None = None   # the boat's latest time, as the app last gave it
+        self._failsafe_said_wall = float("-inf")   # when the autopilot last said "GCS/Radio Failsafe"
+        self._critical = False           # the last heartbeat said MAV_STATE_CRITICAL (a failsafe stands)
+        self._failsafe_hold: FailsafeHold | None = None
 
     # ------------------------------------------------------------------ state
     @property
@@ -199,9 +213,12 @@ class AutopilotClient:
                                                                                self.last_tick_wall)
         return now - since
 
-    def handle_message(self, msg) -> None:
-        """Every message from the autopilot (already filtered by system/component id)."""
+    def handle_message(self, msg, boat_ms: int | None = None) -> None:
+        """Every message from the autopilot (already filtered by system/component id);
+        boat_ms is the boat's time as it stands (onboard/clock.py)."""
         now = self.wall()
+        if boat_ms is not None:
+            self._now_ms = boat_ms
         silence = self.silence_s(now)
         self.last_message_wall = now
         if silence is not None and silence > _HICCUP_S:
@@ -220,6 +237,8 @@ class AutopilotClient:
             self._on_ack(msg)
         elif kind == "STATUSTEXT":
             self._on_statustext(msg, now)
+        elif kind == "TIMESYNC":
+            self._on_timesync(msg)
 
     def handle_other_heartbeat(self, msg, source: str) -> None:
         """A HEARTBEAT from another system: another vehicle's autopilot on this link
@@ -263,6 +282,7 @@ class AutopilotClient:
         # we could not hear it), not as it was before the silence.
         mode = int(msg.custom_mode)
         armed = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+        self._critical = msg.system_status == mavlink2.MAV_STATE_CRITICAL
         if self._unconfirmed_loss(mode, armed, came_up or hiccup):
             return
         changed = mode != self.mode or armed != self.armed
@@ -319,9 +339,35 @@ class AutopilotClient:
         text = msg.text if isinstance(msg.text, str) else msg.text.decode("utf-8", "replace")
         text = text.rstrip("\x00").strip()
         self._statustexts.append((now, int(msg.severity), text))
+        if says_link_failsafe(text):
+            self._failsafe_said_wall = now
         # Severity <= WARNING (4) goes to the screen; everything goes to the log.
         self.emit("autopilot_text", f"autopilot: {text}" if msg.severity <= 4 else None,
                   severity=int(msg.severity), text=text)
+
+    def _on_timesync(self, msg) -> None:
+        """An answer to one of our TIMESYNC requests (a request from the autopilot,
+        tc1 = 0, is not answered: ArduPilot's own are only logged by it)."""
+        if self._now_ms is None:
+            return
+        round_trip_s = self.round_trip.answer(int(msg.ts1), int(msg.tc1), self._now_ms)
+        if round_trip_s is not None:
+            self._watch_round_trip()
+
+    def _watch_round_trip(self) -> None:
+        """Say when the round trip goes over reclaim_round_trip_s and when it is back."""
+        bound = self.round_trip.bound_s(self._now_ms)
+        if bound is None:
+            return
+        limit = self.ap.reclaim_round_trip_s
+        if not self._round_trip_long and bound >= limit:
+            self._round_trip_long = True
+            self.emit("round_trip_long", f"autopilot link's round trip {bound:.1f} s, over "
+                      f"{limit:g} s: commands act on a state that old", round_trip_s=round(bound, 3))
+        elif self._round_trip_long and bound < limit:
+            self._round_trip_long = False
+            self.emit("round_trip_normal", f"autopilot link's round trip back to {bound:.1f} s",
+                      round_trip_s=round(bound, 3))
 
     def recent_statustexts(self) -> list[str]:
         now = self.wall()
@@ -331,6 +377,7 @@ class AutopilotClient:
     def _claim_again(self) -> None:
         if not self.takes_control or self.standing_down:
             return
+        self._failsafe_hold = None
         self._handing_over = None
         self.claiming = True
         self.released = False
@@ -361,12 +408,50 @@ class AutopilotClient:
             elif self.link == "up" and not self.claiming:
                 # The link is fine, so a person or a failsafe did this: step back.
                 self.released = True
-                self.emit("control_taken_over",
-                          f"autopilot now {self.mode_name}, {'armed' if self.armed else 'disarmed'}: "
-                          "not asking for control back (operator or failsafe); RC channels handed back "
-                          f"until the autopilot is {self.wanted_mode_name} and armed again, the link is "
-                          "lost and regained, or the boat process restarts",
-                          mode=self.mode_name, armed=self.armed)
+                said = self.wall() - self._failsafe_said_wall <= _STATUSTEXT_KEEP_S
+                if self._now_ms is not None and self.takes_control and (said or self._critical):
+                    self._failsafe_said_wall = float("-inf")
+                    self._failsafe_hold = FailsafeHold(self._now_ms, self.ap.link_failsafe_s,
+                                                       self.ap.reclaim_round_trip_s)
+                    bound = self.round_trip.bound_s(self._now_ms)
+                    self.emit("failsafe_hold",
+                              f"autopilot's failsafe put it in {self.mode_name} on a live link "
+                              f"(round trip {'unknown' if bound is None else f'{bound:.1f} s'}): RC channels "
+                              f"handed back; a round trip over {self.ap.link_failsafe_s:g} s makes it the "
+                              "link's doing, and control is claimed again once the link is quick",
+                              mode=self.mode_name, armed=self.armed,
+                              round_trip_s=None if bound is None else round(bound, 3))
+                else:
+                    self._emit_taken_over()
+
+    def _emit_taken_over(self) -> None:
+        self.emit("control_taken_over",
+                  f"autopilot now {self.mode_name}, {'armed' if self.armed else 'disarmed'}: "
+                  "not asking for control back (operator or failsafe); RC channels handed back "
+                  f"until the autopilot is {self.wanted_mode_name} and armed again, the link is "
+                  "lost and regained, or the boat process restarts",
+                  mode=self.mode_name, armed=self.armed)
+
+    def _service_failsafe_hold(self, now_ms: int) -> None:
+        """After a failsafe on a live link: tell the link's delay from a person."""
+        hold = self._failsafe_hold
+        verdict = hold.update(self.round_trip, now_ms)
+        if verdict == "delayed":
+            self.emit("failsafe_delayed_link",
+                      f"the link's round trip reached {hold.peak_s:.1f} s, over the failsafe's "
+                      f"{hold.failsafe_s:g} s: the delay, not a person, put the autopilot in "
+                      f"{self.mode_name}; claiming {self.wanted_mode_name} again once the round trip "
+                      f"is under {hold.reclaim_below_s:g} s", round_trip_s=round(hold.peak_s, 3),
+                      failsafe_s=hold.failsafe_s)
+        elif verdict == "reclaim":
+            bound = self.round_trip.bound_s(now_ms)
+            self.emit("failsafe_reclaim", f"the link's round trip is {bound:.1f} s again: claiming "
+                      f"{self.wanted_mode_name} back from the failsafe's {self.mode_name}",
+                      round_trip_s=round(bound, 3), held_s=round((now_ms - hold.seen_ms) / 1000.0, 3))
+            self._claim_again()
+        elif verdict == "takeover":
+            self._failsafe_hold = None
+            self._emit_taken_over()
 
     def stand_down(self, disarm: bool) -> None:
         """The mission is over: from now on ask for HOLD (then disarm, if `disarm`),
@@ -374,6 +459,7 @@ class AutopilotClient:
         if self.standing_down:
             return
         self.standing_down = True
+        self._failsafe_hold = None
         self._disarm_at_end = disarm
         self.claiming = False
         self.in_control = False
@@ -413,6 +499,8 @@ class AutopilotClient:
         if self.link == "up" and self.standing_down and self.mode is not None:
             self._service_stand_down(now_s)
             return
+        if self._failsafe_hold is not None and self.link == "up" and self._now_ms is not None:
+            self._service_failsafe_hold(self._now_ms)
         if self.link != "up" or not self.claiming or self.mode is None:
             return
         if self.mode != self.wanted_mode:
@@ -495,6 +583,10 @@ class AutopilotClient:
         self.conn.send(mavlink2.MAVLink_command_long_message(
             self.ap.system_id, self.ap.component_id, command, 0, *p))
 
+    def send_timesync(self, now_ms: int) -> None:
+        """A TIMESYNC request: tc1 = 0, ts1 = our time (ns)."""
+        self.conn.send(mavlink2.MAVLink_timesync_message(0, self.round_trip.request(now_ms)))
+
     def send_heartbeat(self) -> None:
         self._last_heartbeat_sent_wall = self.wall()
         self.conn.send(mavlink2.MAVLink_heartbeat_message(
@@ -557,15 +649,25 @@ class AutopilotClient:
     def after_tick(self, now_s: float) -> None:
         """Extras of a tick, sent after its command so the command is the step's first answer."""
         self.last_tick_wall = self.wall()
+        self._now_ms = round(now_s * 1000)
         if self._last_heartbeat_boat_s is None or now_s - self._last_heartbeat_boat_s >= 1.0 - 1e-9:
             self._last_heartbeat_boat_s = now_s
             self.send_heartbeat()
+        period = self.ap.timesync_period_s
+        if period > 0 and (self._last_timesync_boat_s is None
+                           or now_s - self._last_timesync_boat_s >= period - 1e-9):
+            self._last_timesync_boat_s = now_s
+            self.send_timesync(self._now_ms)
+        if self._round_trip_long:
+            self._watch_round_trip()
         self.service(now_s)
 
     def on_reboot(self) -> None:
         """The autopilot restarted: its streams and mode are back to defaults, and
         what it said of its mode and arming before does not hold any more."""
         self._last_heartbeat_boat_s = None
+        self._last_timesync_boat_s = None
+        self.round_trip.reset()
         self.mode = self.armed = None
         self._unconfirmed_state = None
         self.emit("autopilot_reboot", "autopilot rebooted (its time went backwards); "

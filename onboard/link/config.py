@@ -33,6 +33,15 @@ class AutopilotConfig:
     auto_arm: bool = setting(True)             # arm ourselves once in the wanted mode
     retry_initial_s: float = setting(1.0, gt=0)    # first retry delay for mode/arm/stream requests
     retry_max_s: float = setting(8.0, gt=0)        # backoff cap
+    # TIMESYNC requests, to measure the link's round trip (boat-clock seconds; 0: none)
+    timesync_period_s: float = setting(1.0, ge=0)
+    # how long the autopilot waits for the boat before its failsafe acts:
+    # FS_GCS_TIMEOUT + FS_TIMEOUT (the field file's 5 + 1.5). A round trip over it
+    # explains a failsafe on a link that never fell silent
+    link_failsafe_s: float = setting(6.5, gt=0)
+    # after such a failsafe, claim the mode again once the round trip is under this
+    # (RC_OVERRIDE_TIME: below it a delay never reaches the pods)
+    reclaim_round_trip_s: float = setting(1.0, gt=0)
     signing_key: str | None = setting(None)    # MAVLink 2 signing key file (onboard/link/signing.py)
     # send the mission's own pose to the autopilot (VISION_POSITION_ESTIMATE) for
     # EKF3's ExternalNav source (docs/field-link.md)
@@ -59,6 +68,9 @@ class AutopilotConfig:
                                  f"got [{lat:g}, {lon:g}]")
             if not self.external_nav:
                 raise FieldError("ekf_origin_deg", "is sent only with external_nav: true")
+        if self.reclaim_round_trip_s >= self.link_failsafe_s:
+            raise FieldError("reclaim_round_trip_s", f"expected a number < link_failsafe_s "
+                             f"({self.link_failsafe_s:g}), got {self.reclaim_round_trip_s:g}")
         if self.retry_max_s < self.retry_initial_s:
             raise FieldError("retry_max_s", f"expected a number >= {self.retry_initial_s:g}, "
                              f"got {self.retry_max_s:g}")

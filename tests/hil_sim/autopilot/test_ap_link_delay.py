@@ -1,8 +1,10 @@
 """A delayed link in the emulator: both ways, in sim time, in order; a shorter
 delay loses what would come after newer messages; a boat's command counts as its
-answer when it leaves, not when the delayed link delivers it."""
+answer when it leaves, not when the delayed link delivers it; TIMESYNC measures
+it as ArduPilot answers it."""
 import socket
 import time
+from contextlib import contextmanager
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
@@ -39,14 +41,17 @@ class Companion:
         time.sleep(0.02)                      # on the emulator's socket before it reads
 
     def received(self) -> list[str]:
+        return [m.get_type() for m in self.messages()]
+
+    def messages(self) -> list:
         time.sleep(0.02)
-        kinds = []
+        out = []
         while True:
             try:
                 data = self.sock.recv(65535)
             except BlockingIOError:
-                return kinds
-            kinds += [m.get_type() for m in self.parser.parse_buffer(data) or []]
+                return out
+            out += self.parser.parse_buffer(data) or []
 
     def close(self) -> None:
         self.sock.close()
@@ -97,16 +102,42 @@ def test_a_delayed_link_holds_both_ways_for_the_delay_in_sim_time():
             boat.close()
 
 
-def test_commands_lost_in_flight_still_count_as_sent():
+@contextmanager
+def delayed_link(delay_s: float):
+    """(emulator, boat) with the boat a peer and the link delayed from 0 s."""
     with AutopilotEmulator(boat_id=1, listen_port=0) as emu:
         boat = Companion(emu)
         try:
             boat.send(heartbeat())
             emu.handle_incoming(0.0)
-            emu.set_link_delay(0.0, 1.0)
-            boat.send(override())
-            emu.handle_incoming(0.0)
-            emu.set_link_delay(0.1, 0.0)
-            assert emu.companion_command_count == 1 and emu.core.companion_command_count == 0
+            emu.set_link_delay(0.0, delay_s)
+            yield emu, boat
         finally:
             boat.close()
+
+
+def test_commands_lost_in_flight_still_count_as_sent():
+    with delayed_link(1.0) as (emu, boat):
+        boat.send(override())
+        emu.handle_incoming(0.0)
+        emu.set_link_delay(0.1, 0.0)
+        assert emu.companion_command_count == 1 and emu.core.companion_command_count == 0
+
+
+def test_timesync_is_answered_with_the_request_mirrored_and_the_time_it_arrived():
+    """GCS_MAVLINK::handle_timesync: tc1 = 0 is a request, answered with ts1 as it
+    came and tc1 the autopilot's time of receipt (ns); an answer is not answered."""
+    with delayed_link(0.5) as (emu, boat):
+        boat.send(mav.MAVLink_timesync_message(0, 123_456_789))
+        boat.send(mav.MAVLink_timesync_message(42, 987))          # an answer: ignored
+        emu.handle_incoming(0.0)
+        answers, t = [], 0.0
+        while t < 1.1:
+            t = round(t + DT, 9)
+            emu.update(t, DT, still_truth(t))
+            emu.send_due_telemetry(t, still_truth(t))
+            answers += [(t, m) for m in boat.messages() if m.get_type() == "TIMESYNC"]
+        ((heard_s, answer),) = answers
+        # received after the uplink's 0.5 s, heard after the downlink's 0.5 s more
+        assert answer.ts1 == 123_456_789 and answer.tc1 == 500_000_000
+        assert abs(heard_s - 1.0) <= DT + 1e-9

@@ -209,18 +209,33 @@ def test_gps_loss_in_guided_triggers_ekf_failsafe_hold():
     assert "EKF failsafe!" in r.texts()
 
 
-def test_the_simulated_bay_runs_the_field_files_failsafe_values():
+def _field_failsafe_values() -> dict[str, float]:
+    """The FS_* and RC_OVERRIDE_TIME of the field template (a template: other lines
+    hold placeholders)."""
     from pathlib import Path
-
-    from hil_sim.autopilot.params import default_params_path
-    from onboard.field.parm_file import read_parm_file
     template = Path(__file__).resolve().parents[3] / "firmware_params" / "bay-field.template.parm"
     field = {}
     for line in template.read_text().splitlines():
         words = line.split("#")[0].split()
         if len(words) == 2 and (words[0].startswith("FS_") or words[0] == "RC_OVERRIDE_TIME"):
             field[words[0]] = float(words[1])
+    return field
+
+
+def test_the_simulated_bay_runs_the_field_files_failsafe_values():
+    from hil_sim.autopilot.params import default_params_path
+    from onboard.field.parm_file import read_parm_file
+    field = _field_failsafe_values()
     assert {"FS_ACTION", "FS_TIMEOUT", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_THR_ENABLE",
             "RC_OVERRIDE_TIME"} <= set(field)
     sitl = {p.name: p.value for p in read_parm_file(default_params_path())}
     assert {name: sitl.get(name) for name in field} == field
+
+
+def test_the_boats_failsafe_times_are_the_field_files():
+    """The boat tells a failsafe on a slow link by these two (onboard/link/config.py)."""
+    from onboard.link.config import AutopilotConfig
+    field = _field_failsafe_values()
+    ap = AutopilotConfig(url="udpout:127.0.0.1:14550", system_id=1)
+    assert ap.link_failsafe_s == field["FS_GCS_TIMEOUT"] + field["FS_TIMEOUT"]
+    assert ap.reclaim_round_trip_s == field["RC_OVERRIDE_TIME"]

@@ -1,4 +1,6 @@
 """The fault scenarios end to end (`scarab swarm NAME`), each checked on its own numbers."""
+import json
+
 import pytest
 from swarm_runs import assert_converged, run_swarm
 
@@ -67,7 +69,6 @@ def test_the_raft_forms_through_a_fog_bank(tmp_path):
 
 
 def _steps_and_events(out):
-    import json
     steps = [json.loads(line) for line in (out / "sim.jsonl").read_text().splitlines() if line.startswith('{"t":')]
     events = [json.loads(line)["event"] for line in (out / "boat-1.jsonl").read_text().splitlines()
               if '"type":"event"' in line]
@@ -87,15 +88,25 @@ def test_a_link_delay_within_the_timeouts_is_not_taken_for_a_loss(tmp_path):
     assert not {"link_lost", "control_taken_over", "stamp_rejected"} & set(events)
 
 
-def test_a_link_delay_beyond_the_failsafe_times_holds_the_boat(tmp_path):
-    # 4 s each way: at its start nothing reaches the autopilot for 8 s (its
-    # commands answer telemetry that is 4 s on its way); RC_OVERRIDE_TIME stops the
-    # pods after 1 s, FS_GCS_TIMEOUT + FS_TIMEOUT (6.5 s) takes HOLD
-    metrics = run_swarm("line", tmp_path, 21250, "--no-plots", "--duration", "30",
+def test_a_failsafe_hold_on_a_delayed_link_is_told_from_a_takeover_and_the_boat_finishes(tmp_path):
+    # 4 s each way from 10 s to 30 s: at its start nothing reaches the autopilot for
+    # 8 s (its commands answer telemetry that is 4 s on its way); RC_OVERRIDE_TIME
+    # stops the pods after 1 s, FS_GCS_TIMEOUT + FS_TIMEOUT (6.5 s) takes HOLD. The
+    # boat measures the round trip (TIMESYNC) over 6.5 s, waits for the link to be
+    # quick again after the delay, takes MANUAL back and finishes the line.
+    metrics = run_swarm("line", tmp_path, 21250, "--no-plots",
                         "--fault", "link_delay:1:10:30:delay_ms=4000")
-    assert metrics["lockstep_timeouts"] == 0
+    assert metrics["lockstep_timeouts"] == 0 and metrics["ended_by"] == "mission_complete"
     steps, events = _steps_and_events(tmp_path)
     stopped = next(s["t"] for s in steps if s["t"] >= 10.0 and s["thrusters"] == [0.0, 0.0])
     held = next(s["t"] for s in steps if s["mode"] == "HOLD")
     assert 10.9 <= stopped <= 11.2 and 16.4 <= held <= 16.7
-    assert "control_taken_over" in events and "link_lost" not in events
+    assert not {"control_taken_over", "link_lost"} & set(events)
+    said = [e for e in events if e.startswith("failsafe_")]
+    assert said == ["failsafe_hold", "failsafe_delayed_link", "failsafe_reclaim"]
+    records = [json.loads(line) for line in (tmp_path / "boat-1.jsonl").read_text().splitlines()]
+    at = {r["event"]: r for r in records if r.get("type") == "event"}
+    assert at["failsafe_delayed_link"]["round_trip_s"] > 6.5
+    assert 30.0 <= at["failsafe_reclaim"]["t_s"] <= 45.0 and at["failsafe_reclaim"]["round_trip_s"] < 1.0
+    back = next(s["t"] for s in steps if s["t"] > held and s["mode"] == "MANUAL")
+    assert back - at["failsafe_reclaim"]["t_s"] < 1.0

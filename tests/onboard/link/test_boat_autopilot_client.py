@@ -105,6 +105,86 @@ def test_operator_mode_change_while_link_is_healthy_is_respected():
     assert client.in_control and not client.released
 
 
+def statustext(text):
+    return _from_autopilot(mavlink2.MAVLink_statustext_message(4, text.encode()))
+
+
+def _timesync_requests(conn):
+    out = [m.ts1 for m in conn.sent if m.get_type() == "TIMESYNC" and m.tc1 == 0]
+    conn.sent.clear()
+    return out
+
+
+def _answer(client, ts1, now_ms):
+    client.handle_message(_from_autopilot(mavlink2.MAVLink_timesync_message(7, ts1)), now_ms)
+
+
+def _failsafe_hold_at(client, wall, now_ms, text="Radio Failsafe"):
+    """The autopilot's failsafe takes HOLD: its text, then HOLD said twice."""
+    client.handle_message(statustext(text), now_ms)
+    client.handle_message(heartbeat(HOLD, True), now_ms)
+    wall.t += 0.5
+    client.handle_message(heartbeat(HOLD, True), now_ms + 500)
+
+
+def test_a_failsafe_hold_on_a_delayed_link_is_reported_and_reclaimed_once_the_link_is_quick():
+    client, conn, wall, events = make()
+    client.handle_message(heartbeat(MANUAL, True), 0)
+    assert client.in_control
+    conn.sent.clear()
+    for k in range(10):                                      # a quick link: answered at once
+        client.after_tick(float(k))
+        for ts1 in _timesync_requests(conn):
+            _answer(client, ts1, k * 1000)
+    assert client.round_trip.latest_s == 0.0
+    for k in range(10, 17):                                  # from 10 s nothing comes back for 8 s
+        client.after_tick(float(k))
+    late = _timesync_requests(conn)
+    _failsafe_hold_at(client, wall, 16_500)
+    assert not client.in_control and client.released and not client.claiming
+    assert "failsafe_hold" in names(events) and "control_taken_over" not in names(events)
+    client.after_tick(17.0)                                  # 7 s unanswered: over the 6.5 s
+    assert names(events)[-1] == "failsafe_delayed_link"
+    assert not client.claiming and not any(m.get_type() == "COMMAND_LONG" for m in conn.sent)
+    _answer(client, late[0], 18_000)
+    assert "round_trip_long" in names(events)
+    for k in range(18, 30):
+        client.after_tick(float(k))
+    assert not client.claiming
+    conn.sent.clear()
+    client.after_tick(30.0)
+    (quick,) = _timesync_requests(conn)
+    _answer(client, quick, 30_000)                           # the delay is over
+    client.after_tick(30.1)
+    assert names(events)[-3:] == ["round_trip_normal", "failsafe_reclaim", "set_mode"]
+    assert any(m.get_type() == "COMMAND_LONG" and m.command == mavlink2.MAV_CMD_DO_SET_MODE
+               and m.param2 == MANUAL for m in conn.sent)
+    wall.t += 0.5
+    client.handle_message(heartbeat(MANUAL, True), 30_200)
+    assert client.in_control and not client.released
+
+
+def test_a_failsafe_hold_on_a_quick_link_is_left_as_a_takeover():
+    client, conn, wall, events = make()
+    client.handle_message(heartbeat(MANUAL, True), 0)
+    conn.sent.clear()
+    for k in range(10):
+        client.after_tick(float(k))
+        for ts1 in _timesync_requests(conn):
+            _answer(client, ts1, k * 1000 + 100)
+    _failsafe_hold_at(client, wall, 9_200, text="GCS Failsafe")
+    assert "failsafe_hold" in names(events) and "control_taken_over" not in names(events)
+    client.after_tick(10.0)
+    for ts1 in _timesync_requests(conn):
+        _answer(client, ts1, 10_100)                         # measured after it: quick
+    client.after_tick(10.1)
+    assert names(events)[-1] == "control_taken_over" and "failsafe_delayed_link" not in names(events)
+    conn.sent.clear()
+    for k in range(50):
+        client.after_tick(11.0 + k * 0.1)
+    assert not any(m.get_type() == "COMMAND_LONG" for m in conn.sent)
+
+
 def test_a_forged_hold_heartbeat_between_real_ones_neither_releases_nor_flaps():
     client, conn, wall, events = make()
     client.handle_message(heartbeat(MANUAL, True))

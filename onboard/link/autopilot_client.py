@@ -409,7 +409,9 @@ class AutopilotClient:
                 # The link is fine, so a person or a failsafe did this: step back.
                 self.released = True
                 said = self.wall() - self._failsafe_said_wall <= _STATUSTEXT_KEEP_S
-                if self._now_ms is not None and self.takes_control and (said or self._critical):
+                # only an autopilot that has answered TIMESYNC can tell the delay from a person
+                measured = self.round_trip.latest_s is not None
+                if self._now_ms is not None and measured and (said or self._critical):
                     self._failsafe_said_wall = float("-inf")
                     self._failsafe_hold = FailsafeHold(self._now_ms, self.ap.link_failsafe_s,
                                                        self.ap.reclaim_round_trip_s)

@@ -185,6 +185,15 @@ def test_a_failsafe_hold_on_a_quick_link_is_left_as_a_takeover():
     assert not any(m.get_type() == "COMMAND_LONG" for m in conn.sent)
 
 
+def test_a_failsafe_hold_from_an_autopilot_that_never_answered_timesync_is_a_takeover():
+    client, conn, wall, events = make()
+    client.handle_message(heartbeat(MANUAL, True), 0)
+    for k in range(10):
+        client.after_tick(float(k))                          # requests, never answered
+    _failsafe_hold_at(client, wall, 9_200)
+    assert names(events)[-1] == "control_taken_over" and "failsafe_hold" not in names(events)
+
+
 def test_a_forged_hold_heartbeat_between_real_ones_neither_releases_nor_flaps():
     client, conn, wall, events = make()
     client.handle_message(heartbeat(MANUAL, True))

@@ -206,6 +206,9 @@ def compute_metrics(scenario: Scenario, out_dir: Path, completed: bool = True) -
     if scenario.faults:
         from hil_sim.metrics_faults import fault_figures
         metrics.update(fault_figures(scenario, steps, out_dir))
+    if kind == "formation" and any(f.kind == "gust" for f in scenario.faults):
+        from hil_sim.metrics_gust import gust_formation_figures
+        metrics.update(gust_formation_figures(scenario, steps))
     if kind == "formation" and any(f.kind == "disable" for f in scenario.faults):
         from hil_sim.metrics_spares import spares_figures
         metrics.update(spares_figures(scenario, steps, out_dir))

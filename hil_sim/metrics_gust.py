@@ -1,5 +1,6 @@
-"""A gust's figures for a line run: how far the gust set the boat off its line and
-how long it took to take the line up again, from the simulator's log (truth)."""
+"""A gust's figures, from the simulator's log (truth): for a line run how far the
+gust set the boat off its line and how long it took to take the line up again; for
+a formation how close the hulls came while it blew and how the shape recovered."""
 from __future__ import annotations
 
 from typing import Any
@@ -44,4 +45,33 @@ def gust_line_figures(fault: Fault, samples: list[dict[str, Any]], waypoints_ned
         "push_off_at_s": round(t_max - fault.start_s, 2),
         "back_within_s": None if back is None else round(back - fault.end_s, 2),
         "time_to_recover_s": None if settled is None else round(settled - fault.end_s, 2),
+    }
+
+
+def gust_formation_figures(scenario, steps: list[dict[str, Any]]) -> dict[str, Any]:
+    """For a formation run under gusts: from the first gust's start to the last one's
+    end, the smallest hull gap and the contacts, and e_f as the gusts end; then how
+    long after that e_f took to come back under the tolerance (None: it did not)."""
+    from hil_sim.metrics import DEFAULT_HULL_RADIUS_M, DEFAULT_TOLERANCE_M, formation_timeline
+    from onboard.formation.metrics import SeparationTracker
+
+    gusts = [f for f in scenario.faults if f.kind == "gust"]
+    start_s = min(f.start_s for f in gusts)
+    end_s = max(f.end_s for f in gusts)
+    hull_radius = float(scenario.metrics.get("hull_radius_m", DEFAULT_HULL_RADIUS_M))
+    tolerance = float(scenario.metrics.get("tolerance_m", DEFAULT_TOLERANCE_M))
+    _, times, e_f, _, positions = formation_timeline(scenario, steps)
+    tracker = SeparationTracker(hull_radius)
+    for t, frame in zip(times, positions):
+        if start_s <= t <= end_s:
+            tracker.update(frame)
+    at_end = next((e for t, e in zip(times, e_f) if t >= end_s), None)
+    back = next((t for t, e in zip(times, e_f) if t >= end_s and e < tolerance), None)
+    return {
+        "gust_start_s": start_s, "gust_end_s": end_s,
+        "gust_min_separation_m": None if tracker.min_separation_m == float("inf")
+        else round(tracker.min_separation_m, 3),
+        "gust_collisions": tracker.collisions,
+        "e_f_at_gust_end_m": None if at_end is None else round(at_end, 4),
+        "e_f_back_after_gust_s": None if back is None else round(back - end_s, 2),
     }

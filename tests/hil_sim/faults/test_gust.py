@@ -78,3 +78,46 @@ def test_the_gust_scenario_pushes_the_bay_off_and_it_takes_the_line_up_again(tmp
     assert metrics["time_to_recover_s"] is not None
     assert metrics["back_within_s"] <= metrics["time_to_recover_s"] < 30.0
     assert max(off_m[t] for t in off_m if 60.0 + metrics["time_to_recover_s"] <= t) <= 1.0 + 1e-6
+
+
+def _raft_steps(times_s, squeeze):
+    """Truth steps of the 2x3 raft in its places (3 m apart), boats 1 and 2 moved
+    `squeeze(t)` metres closer together, half each."""
+    from onboard.formation.shapes import load_shape
+    shape = load_shape("raft-2x3")
+    steps = []
+    for t in times_s:
+        for k, boat in enumerate(shape.ids):
+            place = shape.positions_m[k]          # the shape plane: east + i north
+            north, east = place.imag, place.real
+            if boat in (1, 2):                     # 3 m apart east-west
+                east += squeeze(t) / 2 if boat == 1 else -squeeze(t) / 2
+            steps.append({"t": t, "boat": boat, "north_m": north, "east_m": east})
+    return steps
+
+
+def test_the_raft_gust_figures_are_the_gap_while_it_blows_and_the_shape_after():
+    from hil_sim.metrics_gust import gust_formation_figures
+    from hil_sim.scenario import load_scenario
+    scenario = load_scenario("gust-raft")              # every boat under a gust from 20 s to 40 s
+    times = [round(10.0 + 0.5 * k, 1) for k in range(81)]   # 10 s to 50 s
+
+    def squeeze(t):
+        # 1.2 m closer (a 0.6 m gap between 0.6 m hulls) at 30 s, apart again by 45 s;
+        # 2.5 m closer (touching) at 12 s, before the gust
+        return 2.5 if t == 12.0 else max(0.0, 1.2 - abs(t - 30.0) * 0.08)
+    figures = gust_formation_figures(scenario, _raft_steps(times, squeeze))
+    assert figures["gust_start_s"] == 20.0 and figures["gust_end_s"] == 40.0
+    assert figures["gust_min_separation_m"] == pytest.approx(3.0 - 1.2 - 2 * 0.6, abs=1e-3)
+    assert figures["gust_collisions"] == 0             # the contact at 12 s was before it
+    assert figures["e_f_at_gust_end_m"] > 0.1          # still 0.4 m closer at 40 s
+    back = figures["e_f_back_after_gust_s"]
+    assert back is not None and 0.0 < back <= 5.0
+
+
+@pytest.mark.slow
+def test_the_raft_forms_through_a_gust_on_every_boat_without_contact(tmp_path):
+    metrics = run_swarm("gust-raft", tmp_path, 21450, "--no-plots")
+    assert metrics["converged"] and metrics["collisions"] == 0 and metrics["lockstep_timeouts"] == 0
+    assert metrics["gust_collisions"] == 0 and metrics["gust_min_separation_m"] > 0.0
+    assert metrics["e_f_back_after_gust_s"] is not None

@@ -18,7 +18,9 @@ def _round(value: float | None, digits: int = 2) -> float | None:
 def spares_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path) -> dict[str, Any]:
     """disabled: per disabled bay, when it stopped, when its pods were at zero, when the
     first boat declared it on its own, how many did, and when every live boat held it
-    out (declared itself or told over the bus: `swap_s` from the stop); declared:
+    out (declared itself or told over the bus: `swap_s` from the stop; the worst of
+    the bays: `declare_s_max` for the first boat's own declaration, `swap_s_max` for
+    everyone's); declared:
     every bay some boat declared (a bay that was never disabled there is a false
     alarm); spares_used: the spares in places at the end (truth's bays out);
     refilled_s: from the last stop until e_f on the filled places held below the
@@ -74,12 +76,14 @@ def spares_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Pat
     e_t = convergence_time_s([t for t, _ in after], [e for _, e in after], tolerance,
                              step_s=scenario.control_period_s) if after else None
     swaps = [b["swap_s"] for b in per_bay]
+    declares = [None if b["declared_first_s"] is None else b["declared_first_s"] - b["at_s"] for b in per_bay]
     return {
         "disabled": per_bay,
         "declared": sorted(declared),
         "false_alarms": false_alarms,
         "false_alarm_count": len(false_alarms),
         "spares_used": spares_used,
+        "declare_s_max": None if None in declares or not declares else _round(max(declares)),
         "swap_s_max": None if None in swaps or not swaps else max(swaps),
         "refilled_s": _round(None if e_t is None else e_t - last_s),
     }

@@ -52,6 +52,39 @@ def group_figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _span(values: list[float], spec: str = ".1f") -> str:
+    """median / max, or '-'."""
+    return "-" if not values else f"{format(percentile(values, 50), spec)} / {format(max(values), spec)}"
+
+
+def spares_lines(spec: CampaignSpec, rows_by_group: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The table of the groups whose runs carry the spares figures (hil_sim/metrics_spares.py):
+    completed = formed, held and refilled with no contact; a false declaration is a
+    live bay (or a bay before its stop) declared by some boat."""
+    groups = [g for g in spec.groups if any("swap_s_max" in r for r in rows_by_group.get(g.name, []))]
+    if not groups:
+        return []
+    lines = ["## Spares", "",
+             "| group | runs | completed | completed, no false declaration | runs with a false declaration "
+             "(bays declared falsely, in all) | time to declare s (median / max) | swap_s_max (median / max) "
+             "| refilled_s (median / max) | smallest hull gap m |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for group in groups:
+        rows = rows_by_group[group.name]
+        done = [r for r in rows if r.get("passed") and r.get("refilled_s") is not None]
+        false = [r for r in rows if (r.get("false_alarm_count") or 0) > 0]
+        gaps = _numbers(rows, "min_separation_m")
+        lines.append(
+            f"| {group.name} | {len(rows)}/{len(group.seeds)} | {len(done)} "
+            f"| {sum((r.get('false_alarm_count') or 0) == 0 for r in done)} "
+            f"| {len(false)} ({sum(int(r.get('false_alarm_count') or 0) for r in rows)}) "
+            f"| {_span(_numbers(rows, 'declare_s_max'))} | {_span(_numbers(rows, 'swap_s_max'))} "
+            f"| {_span(_numbers(rows, 'refilled_s'))} | {_fmt(min(gaps) if gaps else None, '.3f')} |")
+    lines += ["", "Times from a bay's stop; the max over the run's two disabled bays "
+              "('-' where some bay was never declared, or never held out by every live boat).", ""]
+    return lines
+
+
 def runs_per_hour(rows: list[dict[str, Any]], sessions: list[dict[str, Any]]) -> float | None:
     wall_s = sum(s.get("wall_s", 0.0) for s in sessions)
     runs = sum(s.get("runs", 0) for s in sessions)
@@ -88,6 +121,7 @@ def summary_text(spec: CampaignSpec, rows_by_group: dict[str, list[dict[str, Any
               f"{PAPER_E_T_S['x']} s (X), with a 1 m tolerance; these runs use the scenarios' own "
               "(0.1 m for the formations). The hull gap is the smallest distance between two hulls' "
               "circles over the run (negative: they overlapped).", ""]
+    lines += spares_lines(spec, rows_by_group)
     for group in spec.groups:
         rows = rows_by_group.get(group.name, [])
         if not rows:

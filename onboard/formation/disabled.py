@@ -20,7 +20,15 @@ sees is under its own power when either
   and distance terms, which are rotation equivariant, so this boat's frame does as
   well as its own: `asked_speeds_mps`), asks it for less than `answer_speed_mps`.
   A bay the law asks to move that does not move through the water is not
-  answering the formation.
+  answering the formation. The ask is judged only when the neighbours this boat
+  sees carry `judged_coverage` of the bay's row (by weight): a neighbour missing
+  from here may be the very one the bay follows. And it is the least over the
+  designs the bay may be running (this boat's own, and those of the sets its own
+  set of bays out and its two strongest suspects make), since the fleet learns
+  of a bay out at different times (`least_asked_speeds_mps`).
+
+A tick on which neither can be told (in view, not moving through the water, its
+ask not known from here) neither counts nor breaks the time.
 
 **Declared.** A bay once seen with nothing to answer (so not while the formation is
 still gathering, when a live boat may wait out of its place) is declared disabled when it
@@ -59,6 +67,7 @@ class DisabledConfig:
     power_speed_mps: float = setting(0.12, gt=0)     # this fast through the water is under power
     recover_speed_mps: float = setting(0.25, gt=0)   # a declared bay this fast is moving again
     answer_speed_mps: float = setting(0.15, gt=0)    # the law asking it for less: nothing to answer
+    judged_coverage: float = setting(0.85, gt=0, le=1)  # the share of its row's weight seen to judge its ask
     declare_after_s: float = setting(12.0, gt=0)     # not under power this long: disabled
     unseen_after_s: float = setting(60.0, gt=0)      # a neighbour not seen this long: disabled
     settle_s: float = setting(20.0, ge=0)            # after a change of the bays out, no new counting this long
@@ -77,11 +86,14 @@ class DisabledConfig:
 
 
 def under_own_power(speed_through_water_mps: float | None, asked_speed_mps: float | None,
-                    cfg: DisabledConfig) -> bool:
-    """The module's definition, on one sample (None: not known this tick)."""
+                    cfg: DisabledConfig) -> bool | None:
+    """The module's definition, on one sample: None when it cannot be told this tick
+    (not moving through the water, and what the law asks of it not known)."""
     if speed_through_water_mps is not None and speed_through_water_mps >= cfg.power_speed_mps:
         return True
-    return asked_speed_mps is not None and asked_speed_mps < cfg.answer_speed_mps
+    if asked_speed_mps is None:
+        return None
+    return asked_speed_mps < cfg.answer_speed_mps
 
 
 class _Seen(NamedTuple):
@@ -89,26 +101,55 @@ class _Seen(NamedTuple):
     y_stbd_m: float
 
 
+def row_coverage(row: AgentGains, seen: Iterable[int]) -> float:
+    """The share of a row's weight (sum of |gain|) on the neighbours in `seen`."""
+    seen = set(seen)
+    total = sum(abs(w) for w in row.gains.values())
+    return sum(abs(w) for k, w in row.gains.items() if k in seen) / total if total > 0 else 0.0
+
+
 def asked_speeds_mps(rows: Mapping[int, AgentGains], seen: Mapping[int, object], params: ControlParams,
-                     scale: float = 1.0) -> dict[int, float | None]:
+                     scale: float = 1.0, coverage: float = 0.85) -> dict[int, float | None]:
     """The speed the formation law asks of each bay seen, from what this boat sees.
 
     rows: bay -> its row of the design; seen: bay -> its position from this boat
     (records with x_fwd_m, y_stbd_m, body frame), this boat at the origin. The law's
     barycentric and distance terms on the bay's neighbours as seen from here, taken
     relative to the bay (law.formation_velocity, which re-balances the row over the
-    neighbours in view); None when fewer than two of them are seen."""
+    neighbours in view). None when fewer than two of them are seen or they carry less
+    than `coverage` of the row's weight: the law re-balanced over part of a row is
+    another law, and a neighbour missing from this boat's view may be the very one
+    the bay is answering (a live bay following a drifting hull that this boat does
+    not see is asked, from here, to go the other way)."""
     out: dict[int, float | None] = {}
     for j, row in rows.items():
         if j not in seen:
             continue
         xj, yj = seen[j].x_fwd_m, seen[j].y_stbd_m
         around = {k: _Seen(seen[k].x_fwd_m - xj, seen[k].y_stbd_m - yj) for k in row.gains if k in seen}
-        if len(around) < 2:
+        if len(around) < 2 or row_coverage(row, around) < coverage:
             out[j] = None
             continue
         (vx, vy), _ = formation_velocity(row, around, params, scale)
         out[j] = math.hypot(vx, vy)
+    return out
+
+
+def least_asked_speeds_mps(row_sets: Iterable[Mapping[int, AgentGains]], seen: Mapping[int, object],
+                           params: ControlParams, scale: float = 1.0,
+                           coverage: float = 0.85) -> dict[int, float | None]:
+    """asked_speeds_mps under each of several designs a bay may be running (one row
+    set per design), the least for each bay; None where no design tells. A boat
+    learns of a bay out at its own time, so while the fleet's views differ a live bay
+    answers a design this boat no longer (or not yet) runs: it is judged on the one
+    it answers best."""
+    out: dict[int, float | None] = {}
+    for rows in row_sets:
+        for j, value in asked_speeds_mps(rows, seen, params, scale, coverage).items():
+            if value is not None and (out.get(j) is None or value < out[j]):
+                out[j] = value
+            else:
+                out.setdefault(j, None)
     return out
 
 
@@ -133,6 +174,12 @@ class DisabledWatch:
     _own_water: complex = 0j                         # this boat's dead reckoning through the water
     _own_s: float | None = None
     _settle_until_s: float = -math.inf
+
+    def suspects(self) -> list[int]:
+        """The bays in service now counted towards a declaration, the longest first."""
+        counted = [(state.unpowered_s, bay) for bay, state in self._bays.items()
+                   if bay not in self.disabled and state.unpowered_s > 0.0]
+        return [bay for _, bay in sorted(counted, key=lambda item: (-item[0], item[1]))]
 
     def settle(self, now_s: float) -> None:
         """The set of bays out changed at now_s: nothing counts for settle_s."""
@@ -172,7 +219,8 @@ class DisabledWatch:
                 continue
             state = self._bays.setdefault(bay, _Bay())
             dt = 0.0 if state.last_s is None else min(max(now_s - state.last_s, 0.0), 1.0)
-            if bay in seen_compass:
+            in_view = bay in seen_compass
+            if in_view:
                 state.track.append((now_s, self._own_water + seen_compass[bay]))
                 while now_s - state.track[0][0] > cfg.window_s:
                     state.track.popleft()
@@ -186,12 +234,13 @@ class DisabledWatch:
                 state.track.clear()
                 speed, powered = None, None
                 if bay not in neighbours:
-                    continue             # may be hidden behind a hull: its time waits
-            state.last_s = now_s
+                    state.last_s = None  # may be hidden behind a hull: its time waits
+                    continue
+            gap_s, state.last_s = dt, now_s
             if bay in self.disabled:
                 moving = speed is not None and speed >= cfg.recover_speed_mps
-                back = moving or (state.unseen_declared and powered is not None)
-                state.moving_s = state.moving_s + dt if back else 0.0
+                back = moving or (state.unseen_declared and in_view)
+                state.moving_s = state.moving_s + gap_s if back else 0.0
                 if state.moving_s >= cfg.recover_after_s:
                     self.disabled.discard(bay)
                     state.unpowered_s = state.unseen_s = state.moving_s = 0.0
@@ -205,10 +254,12 @@ class DisabledWatch:
             if now_s < self._settle_until_s:
                 state.unpowered_s = state.unseen_s = 0.0
                 continue
-            if powered is None:
-                state.unseen_s += dt
+            if not in_view:
+                state.unseen_s += gap_s
+            elif powered is None:
+                continue                 # in view but its ask not known from here: its time waits
             else:
-                state.unpowered_s += dt
+                state.unpowered_s += gap_s
             if state.unpowered_s >= cfg.declare_after_s or state.unseen_s >= cfg.unseen_after_s:
                 why = (f"not under its own power for {state.unpowered_s:.1f} s"
                        if state.unpowered_s >= cfg.declare_after_s else f"not seen for {state.unseen_s:.1f} s")

@@ -16,7 +16,9 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, NamedTuple
 
-from onboard.formation.disabled import DisabledConfig, DisabledWatch, asked_speeds_mps
+from itertools import combinations
+
+from onboard.formation.disabled import DisabledConfig, DisabledWatch, least_asked_speeds_mps
 from onboard.formation.frames import body_to_compass
 from onboard.formation.gain_design import GainDesign
 from onboard.formation.params import AgentGains, ControlParams, agent_gains
@@ -45,11 +47,33 @@ class SpareSwitch:
         self.out: frozenset[int] = frozenset()
         self._emit = emit
         self._comms = comms
+        self._row_cache: dict[frozenset[int], dict[int, AgentGains] | None] = {}
         self._use(design)
 
     def _use(self, design: GainDesign) -> None:
         self.current = design
         self.rows: dict[int, AgentGains] = {b: agent_gains(design, b) for b in design.shape.ids}
+
+    def _rows_for(self, out: frozenset[int]) -> dict[int, AgentGains] | None:
+        if out not in self._row_cache:
+            design = self.full.with_out(out) if out else self.full
+            self._row_cache[out] = (None if design is None
+                                    else {b: agent_gains(design, b) for b in design.shape.ids})
+        return self._row_cache[out]
+
+    def _candidate_rows(self) -> list[dict[int, AgentGains]]:
+        """The designs another bay may be running: every set of bays out that this
+        boat's own set and the two bays it suspects most can make (what it runs now
+        first)."""
+        pool = sorted(self.out | set(self.watch.suspects()[:2]))
+        sets = [frozenset(c) for n in range(min(len(pool), self.full.shape.plan_disabled) + 1)
+                for c in combinations(pool, n)]
+        found = [self.rows]
+        for out in sets:
+            rows = self._rows_for(out)
+            if rows is not None and out != self.out:
+                found.append(rows)
+        return found
 
     def update(self, now_s: float, seen: dict, heading_rad: float, speed_mps: float,
                scale: float = 1.0) -> GainDesign | None:
@@ -57,8 +81,9 @@ class SpareSwitch:
         speed through the water; the loose start's scale); the new design when the
         bays out changed (else None)."""
         compass = {j: body_to_compass((r.x_fwd_m, r.y_stbd_m), heading_rad) for j, r in seen.items()}
-        asked = asked_speeds_mps({j: g for j, g in self.rows.items() if j != self.boat_id},
-                                 {**seen, self.boat_id: _ORIGIN}, self.params, scale)
+        asked = least_asked_speeds_mps(
+            [{j: g for j, g in rows.items() if j != self.boat_id} for rows in self._candidate_rows()],
+            {**seen, self.boat_id: _ORIGIN}, self.params, scale, self.cfg.judged_coverage)
         row = self.rows.get(self.boat_id)
         comms = self._comms()
         for change, bay, why in self.watch.update(now_s, compass, heading_rad, speed_mps, asked,

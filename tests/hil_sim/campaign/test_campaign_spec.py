@@ -113,3 +113,19 @@ def test_a_summary_written_mid_campaign_counts_the_invocation_under_way(tmp_path
                          "passed": True, "reason": "completed", "run_dir": None})
     summary = write_results(spec, spec.tasks(tmp_path), out, {"wall_s": 1800.0, "runs": 2, "workers": 1}).read_text()
     assert "2 of 4 runs done" in summary and "Throughput: 4.0 runs per hour on 1 worker(s)" in summary
+
+
+def test_the_summary_tabulates_the_spares_figures_of_a_group_that_has_them(tmp_path):
+    from hil_sim.campaign.summary import summary_text
+    spec = load_campaign(write(tmp_path, "groups:\n  - {name: sp, scenario: spares, seeds: 1-3}\n"
+                                         "  - {name: ln, scenario: line, seeds: 1}\n"))
+    rows = [{"seed": 1, "status": "ok", "passed": True, "refilled_s": 60.0, "false_alarm_count": 0,
+             "declare_s_max": 20.0, "swap_s_max": 25.0, "min_separation_m": 0.3},
+            {"seed": 2, "status": "ok", "passed": True, "refilled_s": 80.0, "false_alarm_count": 1,
+             "declare_s_max": 30.0, "swap_s_max": 40.0, "min_separation_m": 0.2},
+            {"seed": 3, "status": "ok", "passed": False, "refilled_s": None, "false_alarm_count": 2,
+             "declare_s_max": None, "swap_s_max": None, "min_separation_m": -0.05}]
+    text = summary_text(spec, {"sp": rows, "ln": [{"seed": 1, "status": "ok", "passed": True}]}, [], [])
+    row = next(line for line in text.splitlines() if line.startswith("| sp | 3/3"))
+    assert row == "| sp | 3/3 | 2 | 1 | 2 (3) | 25.0 / 30.0 | 32.5 / 40.0 | 70.0 / 80.0 | -0.050 |"
+    assert not any(line.startswith("| ln | 1/1 |") for line in text.splitlines())   # no spares figures

@@ -6,7 +6,8 @@ import pytest
 from onboard.config_reader import FieldError
 from types import SimpleNamespace
 
-from onboard.formation.disabled import DisabledConfig, DisabledWatch, asked_speeds_mps, under_own_power
+from onboard.formation.disabled import (DisabledConfig, DisabledWatch, asked_speeds_mps, least_asked_speeds_mps,
+                                       row_coverage, under_own_power)
 from onboard.formation.gain_design import design_gains
 from onboard.formation.params import ControlParams, agent_gains
 from onboard.formation.shapes import load_shape
@@ -18,8 +19,9 @@ def test_under_own_power_is_moving_through_the_water_or_having_nothing_to_answer
     assert under_own_power(0.3, 0.8, CFG)            # asked to move, moving
     assert under_own_power(0.0, 0.05, CFG)           # nothing asked of it
     assert not under_own_power(0.05, 0.6, CFG)       # asked to move, only drifting
-    assert not under_own_power(None, None, CFG)      # nothing known this tick
-    assert under_own_power(None, 0.1, CFG) and not under_own_power(0.1, None, CFG)
+    assert under_own_power(None, None, CFG) is None  # nothing known this tick
+    assert under_own_power(None, 0.1, CFG) and under_own_power(0.1, None, CFG) is None
+    assert under_own_power(0.2, None, CFG)           # moving through the water tells alone
 
 
 def _records(offsets, turn=1 + 0j, moved=None):
@@ -50,6 +52,50 @@ def test_the_law_asks_nothing_of_a_bay_in_its_place_whatever_this_boats_frame(ra
     assert off[5] > 0.3 and off[5] == pytest.approx(straight[5], rel=1e-9)
     # fewer than two of its neighbours in view from here: not known
     assert asked_speeds_mps(rows, {k: v for k, v in _records(offsets).items() if k in (1, 3)}, params)[3] is None
+
+
+def test_a_bay_is_judged_only_on_most_of_its_row(raft):
+    """A neighbour missing from this boat's view may be the one the bay answers: a
+    bay that follows a neighbour this boat does not see is asked, from here, to go
+    back; below the coverage it is not judged at all."""
+    params = ControlParams()
+    rows = {b: agent_gains(raft, b) for b in raft.shape.ids if b != 1}
+    z = raft.shape.positions_m
+    offsets = {b: complex(z[k] - z[0]) for k, b in enumerate(raft.shape.ids)}
+    row = rows[5]
+    heavy = max(row.gains, key=lambda k: abs(row.gains[k]))
+    assert row_coverage(row, row.gains) == pytest.approx(1.0)
+    assert row_coverage(row, set(row.gains) - {heavy}) < CFG.judged_coverage
+    # bay 5 and the neighbour it follows (its heaviest) both 1 m off; that neighbour hidden from here
+    moved = {5: 1.0 + 0j, heavy: 1.0 + 0j}
+    records = {k: v for k, v in _records(offsets, moved=moved).items() if k != heavy}
+    assert asked_speeds_mps(rows, records, params, coverage=0.0)[5] > 0.2      # "go back", wrongly
+    assert asked_speeds_mps(rows, records, params, coverage=CFG.judged_coverage)[5] is None
+    assert asked_speeds_mps(rows, _records(offsets, moved=moved), params)[5] is not None
+
+
+def test_a_bay_is_judged_on_the_design_it_answers_best():
+    """While the fleet's views differ a live bay runs a design this boat does not:
+    the least of the asks over the designs it may be running is what counts."""
+    shape = load_shape("raft-2x3-spares")
+    full = design_gains(shape)
+    params = ControlParams()
+    without_3 = full.with_out({3})                     # spare 7 in place 3
+    z = without_3.shape.positions_m
+    at = {b: complex(z[k]) for k, b in enumerate(without_3.shape.ids)}
+    at[3] = complex(full.shape.positions_m[full.shape.index_of(3)]) + 2.0   # the hull drifted off
+    at[8] = complex(full.shape.positions_m[full.shape.index_of(8)])
+    me = at[1]
+    seen = {b: SimpleNamespace(x_fwd_m=(c - me).real, y_stbd_m=-(c - me).imag) for b, c in at.items() if b != 1}
+    seen[1] = SimpleNamespace(x_fwd_m=0.0, y_stbd_m=0.0)
+    rows_full = {b: agent_gains(full, b) for b in full.shape.ids if b != 1}
+    rows_out = {b: agent_gains(without_3, b) for b in without_3.shape.ids if b != 1}
+    on_full = asked_speeds_mps(rows_full, seen, params, coverage=0.0)
+    on_out = asked_speeds_mps(rows_out, seen, params, coverage=0.0)
+    least = least_asked_speeds_mps([rows_full, rows_out], seen, params, coverage=0.0)
+    assert on_full[7] > 0.3 and on_out[7] < 1e-6          # spare 7 in place 3 answers the design without 3
+    assert least[7] == on_out[7]
+    assert least[3] == on_full[3] > 0.3                    # the hull has no row without 3: judged on the full
 
 
 def _run(watch, seconds, at, position, heading=0.0, speed=0.0, asked=None, neighbours=(2,), t0=0.0):
@@ -86,6 +132,18 @@ def test_this_boats_own_motion_through_the_water_is_allowed_for():
     watch = DisabledWatch(CFG, own_id=1)
     _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05})
     assert _run(watch, 20, 0, lambda t: {2: 3 + 0j}, speed=0.4, asked={2: 1.0}, t0=1.0) == []
+
+
+def test_a_bay_in_view_whose_ask_is_not_known_waits():
+    watch = DisabledWatch(CFG, own_id=1)
+    _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05})
+    _run(watch, 6, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=1.0)              # counting
+    assert watch.suspects() == [2]
+    assert _run(watch, 60, 0, lambda t: {2: 3 + 0j}, asked={2: None}, t0=7.0) == []  # not judged: waits
+    changes = _run(watch, CFG.declare_after_s, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=67.0)
+    assert [c[1:3] for c in changes] == [("disabled", 2)]
+    assert changes[0][0] == pytest.approx(67.0 + CFG.declare_after_s - 6.0, abs=0.25)
+    assert watch.suspects() == []
 
 
 def test_a_neighbour_out_of_sight_is_declared_another_bay_waits():

@@ -67,7 +67,7 @@ class DisabledConfig:
     power_speed_mps: float = setting(0.12, gt=0)     # this fast through the water is under power
     recover_speed_mps: float = setting(0.25, gt=0)   # a declared bay this fast is moving again
     answer_speed_mps: float = setting(0.15, gt=0)    # the law asking it for less: nothing to answer
-    judged_coverage: float = setting(0.85, gt=0, le=1)  # the share of its row's weight seen to judge its ask
+    judged_coverage: float = setting(0.7, gt=0, le=1)   # the share of its row's weight seen to judge its ask
     declare_after_s: float = setting(12.0, gt=0)     # not under power this long: disabled
     unseen_after_s: float = setting(60.0, gt=0)      # a neighbour not seen this long: disabled
     settle_s: float = setting(20.0, ge=0)            # after a change of the bays out, no new counting this long
@@ -109,7 +109,7 @@ def row_coverage(row: AgentGains, seen: Iterable[int]) -> float:
 
 
 def asked_speeds_mps(rows: Mapping[int, AgentGains], seen: Mapping[int, object], params: ControlParams,
-                     scale: float = 1.0, coverage: float = 0.85) -> dict[int, float | None]:
+                     scale: float = 1.0, coverage: float = 0.7) -> dict[int, float | None]:
     """The speed the formation law asks of each bay seen, from what this boat sees.
 
     rows: bay -> its row of the design; seen: bay -> its position from this boat
@@ -137,7 +137,7 @@ def asked_speeds_mps(rows: Mapping[int, AgentGains], seen: Mapping[int, object],
 
 def least_asked_speeds_mps(row_sets: Iterable[Mapping[int, AgentGains]], seen: Mapping[int, object],
                            params: ControlParams, scale: float = 1.0,
-                           coverage: float = 0.85) -> dict[int, float | None]:
+                           coverage: float = 0.7) -> dict[int, float | None]:
     """asked_speeds_mps under each of several designs a bay may be running (one row
     set per design), the least for each bay; None where no design tells. A boat
     learns of a bay out at its own time, so while the fleet's views differ a live bay

@@ -30,8 +30,9 @@ sees is under its own power when either
 A tick on which neither can be told (in view, not moving through the water, its
 ask not known from here) neither counts nor breaks the time.
 
-**Declared.** A bay once seen with nothing to answer (so not while the formation is
-still gathering, when a live boat may wait out of its place) is declared disabled when it
+**Declared.** A bay once seen with nothing to answer for `calm_after_s` without a
+break (so not while the formation is still gathering, when a live boat may wait out
+of its place, and its ask dips below the threshold now and then) is declared disabled when it
 has not been under its own power for `declare_after_s` without a break (seen and
 not under its own power), or has not been seen for `unseen_after_s` although it is
 one of this boat's neighbours in the design (a neighbour is meant to be in view,
@@ -68,6 +69,7 @@ class DisabledConfig:
     recover_speed_mps: float = setting(0.25, gt=0)   # a declared bay this fast is moving again
     answer_speed_mps: float = setting(0.15, gt=0)    # the law asking it for less: nothing to answer
     judged_coverage: float = setting(0.7, gt=0, le=1)   # the share of its row's weight seen to judge its ask
+    calm_after_s: float = setting(5.0, ge=0)         # nothing to answer this long: watched from then on
     declare_after_s: float = setting(12.0, gt=0)     # not under power this long: disabled
     unseen_after_s: float = setting(60.0, gt=0)      # a neighbour not seen this long: disabled
     settle_s: float = setting(20.0, ge=0)            # after a change of the bays out, no new counting this long
@@ -156,7 +158,8 @@ def least_asked_speeds_mps(row_sets: Iterable[Mapping[int, AgentGains]], seen: M
 @dataclass
 class _Bay:
     track: deque = field(default_factory=deque)     # (t_s, position through the water, compass frame)
-    armed: bool = False                             # seen with nothing to answer once
+    armed: bool = False                             # seen with nothing to answer for calm_after_s
+    calm_s: float = 0.0                             # how long, without a break, judged with nothing to answer
     unpowered_s: float = 0.0                        # how long, without a break, seen and not under power
     unseen_s: float = 0.0                           # how long, without a break, a neighbour not seen
     last_s: float | None = None                     # the last tick that counted
@@ -227,8 +230,10 @@ class DisabledWatch:
                 speed = self.speed_through_water_mps(bay)
                 asked_mps = asked.get(bay)
                 powered = under_own_power(speed, asked_mps, cfg)
-                if asked_mps is not None and asked_mps < cfg.answer_speed_mps:
-                    state.armed = True
+                if asked_mps is not None:
+                    calm = asked_mps < cfg.answer_speed_mps
+                    state.calm_s = state.calm_s + dt if calm else 0.0
+                    state.armed = state.armed or (calm and state.calm_s >= cfg.calm_after_s)
                 state.unseen_s = 0.0
             else:
                 state.track.clear()

@@ -12,7 +12,7 @@ from onboard.formation.gain_design import design_gains
 from onboard.formation.params import ControlParams, agent_gains
 from onboard.formation.shapes import load_shape
 
-CFG = DisabledConfig()
+CFG = DisabledConfig(calm_after_s=0.5)     # armed within the 1 s the tests give it (the default is checked below)
 
 
 def test_under_own_power_is_moving_through_the_water_or_having_nothing_to_answer():
@@ -180,3 +180,20 @@ def test_nothing_counts_while_the_bays_out_settle():
     changes = _run(watch, CFG.settle_s + CFG.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=1.0)
     assert [c[1:3] for c in changes] == [("disabled", 2)]
     assert changes[0][0] == pytest.approx(1.0 + CFG.settle_s + CFG.declare_after_s, abs=0.15)
+
+
+def test_a_bay_is_watched_only_once_it_had_nothing_to_answer_for_a_while():
+    """A gathering formation: a bay's ask dips below the threshold now and then, which
+    does not make it watched; calm_after_s of nothing to answer does."""
+    cfg = DisabledConfig()
+    watch = DisabledWatch(cfg, own_id=1)
+    t = 0.0
+    for _ in range(20):                  # 3 s calm, 1 s asked, over and over: never armed
+        _run(watch, 3, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05}, t0=t)
+        assert _run(watch, 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=t + 3) == []
+        t += 4
+    assert watch.suspects() == []
+    _run(watch, cfg.calm_after_s + 0.5, 0, lambda t: {2: 3 + 0j}, asked={2: 0.05}, t0=t)
+    t += cfg.calm_after_s + 0.5
+    changes = _run(watch, cfg.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=t)
+    assert [c[1:3] for c in changes] == [("disabled", 2)]

@@ -52,13 +52,14 @@ def _tick(switch, design, observer, t, moved=None):
 def test_a_bay_that_stops_is_declared_and_the_spare_takes_its_place(design):
     log, emit = _events()
     switch = SpareSwitch(design, 2, CFG, PARAMS, emit, lambda: None)
-    for k in range(20):
+    start_s = CFG.calm_after_s + 1.0
+    for k in range(int(start_s * 10)):
         assert _tick(switch, design, 2, k / 10) is None           # everyone in place
     new = None
-    for k in range(20, 200):
+    for k in range(int(start_s * 10), int(start_s * 10) + 180):
         t = k / 10
         # bay 3 drifts off its place at 0.1 m/s; this boat and the rest hold theirs
-        new = _tick(switch, design, 2, t, {3: complex(0.1 * (t - 2.0), 0)}) or new
+        new = _tick(switch, design, 2, t, {3: complex(0.1 * (t - start_s), 0)}) or new
         if new is not None:
             break
     assert new is not None and switch.out == {3}
@@ -66,7 +67,7 @@ def test_a_bay_that_stops_is_declared_and_the_spare_takes_its_place(design):
     assert [e for e, _ in log] == ["bay_disabled", "spares_switched"]
     assert log[0][1]["bay"] == 3 and "not under its own power" in log[0][1]["reason"]
     # asked to go back within a second or two of leaving, then the time
-    assert 2.0 + CFG.declare_after_s < t < 2.0 + 3.0 + CFG.declare_after_s
+    assert start_s + CFG.declare_after_s < t < start_s + 3.0 + CFG.declare_after_s
     # the hull in view is an obstacle kept hull_clearance_m off
     edges = switch.hull_edges(_records(design, 2, {3: 2.0}), hazard_clearance_m=3.0)
     assert [e.obstacle_id for e in edges] == [-3]
@@ -98,8 +99,9 @@ def test_a_notice_over_the_bus_switches_a_boat_that_never_saw_it(design):
         blind = SpareSwitch(design, 8, CFG, PARAMS, emit8, lambda: hearer)
         time.sleep(0.5)                                      # the two sessions meet
         t, declared_at = 0.0, None
+        start_s = CFG.calm_after_s + 1.0                     # everyone in place until then
         while declared_at is None and t < 30:
-            _tick(seeing, design, 2, t, {3: complex(0.1 * max(0.0, t - 2.0), 0)} if t > 2 else None)
+            _tick(seeing, design, 2, t, {3: complex(0.1 * (t - start_s), 0)} if t > start_s else None)
             declared_at = t if seeing.out else None
             t += 0.1
         assert seeing.out == {3}

@@ -202,13 +202,17 @@ class DisabledWatch:
 
     def update(self, now_s: float, seen_compass: Mapping[int, complex], heading_rad: float,
                speed_mps: float, asked: Mapping[int, float | None],
-               watched: Iterable[int], neighbours: Iterable[int]) -> list[tuple[str, int, str]]:
+               watched: Iterable[int], neighbours: Iterable[int],
+               asked_any: Mapping[int, float | None] | None = None) -> list[tuple[str, int, str]]:
         """One tick. seen_compass: bay -> its position from this boat, compass frame
         (north' + i east', metres); heading_rad, speed_mps: this boat's compass
         heading and speed through the water along the bow; asked: bay -> the speed
         the law asks of it (asked_speeds_mps); watched: the bays of the
-        formation; neighbours: this boat's neighbours in the design now. Returns the
-        changes: ("disabled" | "back", bay, why)."""
+        formation; neighbours: this boat's neighbours in the design now; asked_any:
+        the ask on whatever part of the row is seen (coverage 0; default: asked),
+        which is what makes a bay watched: a boat that sees a calm formation around
+        a bay from one side cannot judge it, but may watch it. Returns the changes:
+        ("disabled" | "back", bay, why)."""
         cfg = self.cfg
         if self._own_s is not None:
             dt = now_s - self._own_s
@@ -230,8 +234,9 @@ class DisabledWatch:
                 speed = self.speed_through_water_mps(bay)
                 asked_mps = asked.get(bay)
                 powered = under_own_power(speed, asked_mps, cfg)
-                if asked_mps is not None:
-                    calm = asked_mps < cfg.answer_speed_mps
+                calm_mps = asked_mps if asked_any is None else asked_any.get(bay)
+                if calm_mps is not None:
+                    calm = calm_mps < cfg.answer_speed_mps
                     state.calm_s = state.calm_s + dt if calm else 0.0
                     state.armed = state.armed or (calm and state.calm_s >= cfg.calm_after_s)
                 state.unseen_s = 0.0

@@ -81,13 +81,15 @@ class SpareSwitch:
         speed through the water; the loose start's scale); the new design when the
         bays out changed (else None)."""
         compass = {j: body_to_compass((r.x_fwd_m, r.y_stbd_m), heading_rad) for j, r in seen.items()}
-        asked = least_asked_speeds_mps(
-            [{j: g for j, g in rows.items() if j != self.boat_id} for rows in self._candidate_rows()],
-            {**seen, self.boat_id: _ORIGIN}, self.params, scale, self.cfg.judged_coverage)
+        row_sets = [{j: g for j, g in rows.items() if j != self.boat_id} for rows in self._candidate_rows()]
+        view = {**seen, self.boat_id: _ORIGIN}
+        asked = least_asked_speeds_mps(row_sets, view, self.params, scale, self.cfg.judged_coverage)
+        asked_any = least_asked_speeds_mps(row_sets, view, self.params, scale, 0.0)
         row = self.rows.get(self.boat_id)
         comms = self._comms()
         for change, bay, why in self.watch.update(now_s, compass, heading_rad, speed_mps, asked,
-                                                  self.full.shape.ids, () if row is None else row.gains):
+                                                  self.full.shape.ids, () if row is None else row.gains,
+                                                  asked_any):
             disabled = change == "disabled"
             self._emit("bay_disabled" if disabled else "bay_back",
                        f"bay {bay} {'disabled' if disabled else 'back in service'}: {why}",

@@ -197,3 +197,11 @@ def test_a_bay_is_watched_only_once_it_had_nothing_to_answer_for_a_while():
     t += cfg.calm_after_s + 0.5
     changes = _run(watch, cfg.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=t)
     assert [c[1:3] for c in changes] == [("disabled", 2)]
+
+
+def test_a_bay_seen_calm_from_one_side_is_watched_though_not_yet_judged():
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(20):          # its ask on the part of its row in view is nothing; not judgeable
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (2,), asked_any={2: 0.02})
+    changes = _run(watch, CFG.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=2.0)
+    assert [c[1:3] for c in changes] == [("disabled", 2)]

@@ -2,7 +2,9 @@
 the design it steers by for that (docs/formation.md, "Spares").
 
 Every tick it hands the boat's view (the bays seen, its heading and speed through
-the water) to its own `DisabledWatch` (onboard/formation/disabled.py); with the RF
+the water, and what the law asks of each bay, the least over the designs that bay
+may be running: `_candidate_rows`) to its own `DisabledWatch`
+(onboard/formation/disabled.py); with the RF
 bus allowed it also tells the fleet what it declared and takes what the fleet
 declared (onboard/comms `notify_unit_disabled`, `disabled_units`). When the set of
 bays out changes, it picks the gain set the plan holds for it (`GainDesign.with_out`)

@@ -2,7 +2,9 @@
 the design it steers by for that (docs/formation.md, "Spares").
 
 Every tick it hands the boat's view (the bays seen, its heading and speed through
-the water) to its own `DisabledWatch` (onboard/formation/disabled.py); with the RF
+the water, and what the law asks of each bay, the least over the designs that bay
+may be running: `_candidate_rows`) to its own `DisabledWatch`
+(onboard/formation/disabled.py); with the RF
 bus allowed it also tells the fleet what it declared and takes what the fleet
 declared (onboard/comms `notify_unit_disabled`, `disabled_units`). When the set of
 bays out changes, it picks the gain set the plan holds for it (`GainDesign.with_out`)
@@ -16,7 +18,9 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, NamedTuple
 
-from onboard.formation.disabled import DisabledConfig, DisabledWatch, asked_speeds_mps
+from itertools import combinations
+
+from onboard.formation.disabled import DisabledConfig, DisabledWatch, least_asked_speeds_mps
 from onboard.formation.frames import body_to_compass
 from onboard.formation.gain_design import GainDesign
 from onboard.formation.params import AgentGains, ControlParams, agent_gains
@@ -45,11 +49,33 @@ class SpareSwitch:
         self.out: frozenset[int] = frozenset()
         self._emit = emit
         self._comms = comms
+        self._row_cache: dict[frozenset[int], dict[int, AgentGains] | None] = {}
         self._use(design)
 
     def _use(self, design: GainDesign) -> None:
         self.current = design
         self.rows: dict[int, AgentGains] = {b: agent_gains(design, b) for b in design.shape.ids}
+
+    def _rows_for(self, out: frozenset[int]) -> dict[int, AgentGains] | None:
+        if out not in self._row_cache:
+            design = self.full.with_out(out) if out else self.full
+            self._row_cache[out] = (None if design is None
+                                    else {b: agent_gains(design, b) for b in design.shape.ids})
+        return self._row_cache[out]
+
+    def _candidate_rows(self) -> list[dict[int, AgentGains]]:
+        """The designs another bay may be running: every set of bays out that this
+        boat's own set and the two bays it suspects most can make (what it runs now
+        first)."""
+        pool = sorted(self.out | set(self.watch.suspects()[:2]))
+        sets = [frozenset(c) for n in range(min(len(pool), self.full.shape.plan_disabled) + 1)
+                for c in combinations(pool, n)]
+        found = [self.rows]
+        for out in sets:
+            rows = self._rows_for(out)
+            if rows is not None and out != self.out:
+                found.append(rows)
+        return found
 
     def update(self, now_s: float, seen: dict, heading_rad: float, speed_mps: float,
                scale: float = 1.0) -> GainDesign | None:
@@ -57,12 +83,15 @@ class SpareSwitch:
         speed through the water; the loose start's scale); the new design when the
         bays out changed (else None)."""
         compass = {j: body_to_compass((r.x_fwd_m, r.y_stbd_m), heading_rad) for j, r in seen.items()}
-        asked = asked_speeds_mps({j: g for j, g in self.rows.items() if j != self.boat_id},
-                                 {**seen, self.boat_id: _ORIGIN}, self.params, scale)
+        row_sets = [{j: g for j, g in rows.items() if j != self.boat_id} for rows in self._candidate_rows()]
+        view = {**seen, self.boat_id: _ORIGIN}
+        asked = least_asked_speeds_mps(row_sets, view, self.params, scale, self.cfg.judged_coverage)
+        asked_any = least_asked_speeds_mps(row_sets, view, self.params, scale, 0.0)
         row = self.rows.get(self.boat_id)
         comms = self._comms()
         for change, bay, why in self.watch.update(now_s, compass, heading_rad, speed_mps, asked,
-                                                  self.full.shape.ids, () if row is None else row.gains):
+                                                  self.full.shape.ids, () if row is None else row.gains,
+                                                  asked_any):
             disabled = change == "disabled"
             self._emit("bay_disabled" if disabled else "bay_back",
                        f"bay {bay} {'disabled' if disabled else 'back in service'}: {why}",

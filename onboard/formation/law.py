@@ -84,6 +84,19 @@ def formation_velocity(gains: AgentGains, observations: Observations, params: Co
         if dist > 1e-9 and g > 0:
             u += g * e0 * math.atan((dist - scale * gains.desired_distance_m[j]) / e0) * q / dist
         used += 1
+    if params.apart_non_neighbours and g > 0:
+        # The design graph leaves out pairs beyond its range, so nothing in the row
+        # keeps such a pair apart: a fold (diagonal corners side by side) satisfies
+        # every edge. One-sided, and zero once the pair is as far apart as the shape
+        # puts it, so the shape's equilibrium is kept.
+        for j, apart_m in gains.apart_m.items():
+            o = observations.get(j)
+            if o is None:
+                continue
+            q = body_to_plane(o.x_fwd_m, o.y_stbd_m)
+            dist = abs(q)
+            if 1e-9 < dist < scale * apart_m:
+                u += g * e0 * math.atan((dist - scale * apart_m) / e0) * q / dist
     speed = abs(u)
     if speed > params.max_speed_mps:
         u *= params.max_speed_mps / speed

@@ -41,6 +41,7 @@ class ControlParams:
     loose_hold_s: float = 60.0
     loose_ramp_s: float = 40.0
     rebalance_missing: bool = True    # re-balance the row when neighbours are missing
+    apart_non_neighbours: bool = True  # a seen non-neighbour nearer than its place in the shape is pushed off
     join_speed_mps: float = 0.8       # no neighbour in view, others are: close on them
     # ... up to this far from the nearest (full speed join_ramp_m beyond it): a boat
     # among strangers waits near them instead of pressing on into their keep-out
@@ -173,6 +174,7 @@ class AgentGains:
     gains: Mapping[int, complex]              # neighbour id -> A_ij (shape plane)
     desired_distance_m: Mapping[int, float]   # neighbour id -> d*_ij
     desired_offset: Mapping[int, complex] = field(default_factory=dict)  # z_j - z_i (shape plane, m)
+    apart_m: Mapping[int, float] = field(default_factory=dict)  # non-neighbour id -> |z_j - z_i| (m)
 
 
 def params_for_shape(shape: Shape, **overrides) -> ControlParams:
@@ -201,4 +203,6 @@ def agent_gains(design: GainDesign, boat_id: int) -> AgentGains:
     return AgentGains(boat_id=int(boat_id), gains=row,
                       desired_distance_m={j: shape.desired_distance_m(boat_id, j) for j in row},
                       desired_offset={j: complex(shape.positions_m[shape.index_of(j)] - z_i)
-                                      for j in row})
+                                      for j in row},
+                      apart_m={j: shape.desired_distance_m(boat_id, j) for j in shape.ids
+                               if j != boat_id and j not in row})

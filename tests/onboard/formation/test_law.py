@@ -231,3 +231,25 @@ def test_compass_integral_is_off_without_a_heading_or_a_gain():
         assert integral.value_m == 0j
         integral.value_m = 1.0 + 0j
         assert integral.push_body(heading) == (0.0, 0.0)
+
+
+def test_a_folded_x_is_pushed_open_by_the_corners_that_are_not_neighbours(design_for):
+    """x-5 folded as a sweep run ended (diagonal corners 1 and 5 side by side, 2.4 m
+    apart where the shape puts them 8.49 m apart): no edge of the design joins them,
+    so only the push off a too-near non-neighbour opens the fold."""
+    design = design_for("x-5")
+    shape = design.shape
+    north_east = {1: (3.13, 0.02), 2: (-3.3, -0.2), 3: (0.17, 0.44), 4: (-2.3, 2.0), 5: (2.3, -2.26)}
+    world = np.array([complex(north_east[b][1], north_east[b][0]) for b in shape.ids])
+    view = body_view(shape, 1, world, 0.0)
+    gains = agent_gains(design, 1)
+    assert 5 in gains.apart_m and 5 not in gains.gains
+    with_push, _ = law(gains, view)
+    without, _ = law(gains, view, ControlParams(apart_non_neighbours=False))
+    towards_5 = np.array(view[5]) / math.hypot(*view[5])
+    extra = np.array(with_push) - np.array(without)
+    assert float(extra @ towards_5) < -0.1          # away from boat 5, a clear share of the speed
+    # formed, every non-neighbour is as far as the shape puts it: nothing added
+    formed = formed_views(design, 0.4, 10 + 5j, [0.3] * len(shape.ids))[1]
+    assert np.allclose(law(gains, formed)[0], law(gains, formed, ControlParams(apart_non_neighbours=False))[0],
+                       atol=1e-9)

@@ -87,8 +87,8 @@ def formation_velocity(gains: AgentGains, observations: Observations, params: Co
     if params.apart_non_neighbours and g > 0:
         # The design graph leaves out pairs beyond its range, so nothing in the row
         # keeps such a pair apart: a fold (diagonal corners side by side) satisfies
-        # every edge. One-sided, and zero from apart_m on (never beyond the pair's
-        # distance in the shape), so the shape's equilibrium is kept.
+        # every edge. One-sided, and zero once the pair is as far apart as the shape
+        # puts it, so the shape's equilibrium is kept.
         for j, apart_m in gains.apart_m.items():
             o = observations.get(j)
             if o is None:

@@ -41,7 +41,7 @@ class ControlParams:
     loose_hold_s: float = 60.0
     loose_ramp_s: float = 40.0
     rebalance_missing: bool = True    # re-balance the row when neighbours are missing
-    apart_non_neighbours: bool = True  # a seen non-neighbour nearer than any two places in the shape is pushed off
+    apart_non_neighbours: bool = True  # a seen non-neighbour beyond the longest edge, nearer than its place in the shape, is pushed off
     join_speed_mps: float = 0.8       # no neighbour in view, others are: close on them
     # ... up to this far from the nearest (full speed join_ramp_m beyond it): a boat
     # among strangers waits near them instead of pressing on into their keep-out
@@ -174,7 +174,7 @@ class AgentGains:
     gains: Mapping[int, complex]              # neighbour id -> A_ij (shape plane)
     desired_distance_m: Mapping[int, float]   # neighbour id -> d*_ij
     desired_offset: Mapping[int, complex] = field(default_factory=dict)  # z_j - z_i (shape plane, m)
-    apart_m: Mapping[int, float] = field(default_factory=dict)  # non-neighbour id -> pushed off within (m)
+    apart_m: Mapping[int, float] = field(default_factory=dict)  # pushed-off non-neighbour id -> |z_j - z_i| (m)
 
 
 def params_for_shape(shape: Shape, **overrides) -> ControlParams:
@@ -208,19 +208,19 @@ def agent_gains(design: GainDesign, boat_id: int) -> AgentGains:
 
 
 def push_off_within_m(shape: Shape, boat_id: int, row: Mapping[int, complex]) -> dict[int, float]:
-    """For each boat outside boat_id's row: the distance within which boat_id is pushed
-    off it. A pair farther apart in the shape than the design's longest edge is spanned
-    by no edge, and a push that stops short of their distance leaves a half-open fold,
-    so it reaches their distance. A nearer pair was left out because a boat sits
-    between them in the shape, and that boat's edges gather them; pushed off only
-    nearer than the shape's nearest pair of places, where they are out of place
-    whatever else the swarm is doing (docs/formation.md, "folded X")."""
+    """The boats boat_id is pushed off while nearer than their distance in the shape:
+    those outside its row farther apart in the shape than the design's longest edge.
+    No edge spans such a pair, and only the whole distance opens a fold (a push that
+    stopped short left it half open). A pair nearer than the longest edge was left
+    out because a boat sits between them in the shape, and a push along their bearing
+    does not bring that boat between them: it freed as many runs as it held
+    (docs/formation.md, "The non-neighbour push, swept")."""
     coords = shape.coords
-    nearest = float(min(abs(coords[a] - coords[b]) for a in range(shape.n) for b in range(a)) * shape.spacing_m)
-    longest = float(max(abs(coords[a] - coords[b]) for a, b in shape.sensed_pairs()) * shape.spacing_m)
+    longest = max(abs(coords[a] - coords[b]) for a, b in shape.sensed_pairs()) * shape.spacing_m
     within = {}
     for j in shape.ids:
         if j != boat_id and j not in row:
             apart_m = shape.desired_distance_m(boat_id, j)
-            within[j] = apart_m if apart_m > longest else min(apart_m, nearest)
+            if apart_m > longest:
+                within[j] = apart_m
     return within

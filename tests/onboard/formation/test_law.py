@@ -255,24 +255,15 @@ def test_a_folded_x_is_pushed_open_by_the_corners_that_are_not_neighbours(design
                        atol=1e-9)
 
 
-def test_a_non_neighbour_is_pushed_off_from_its_distance_only_beyond_the_longest_edge(design_for):
-    """A pair farther apart in the shape than any edge (x-5's diagonal corners, 8.49 m;
-    edges up to 6 m) is pushed off up to its distance; a pair left out because a boat
-    sits between them (a raft's row ends, 6 m, edges up to 6.7 m) only nearer than the
-    shape's nearest places (3 m): at 4.5 m they are left to the row's terms."""
+def test_only_non_neighbours_beyond_the_longest_edge_are_pushed_off(design_for):
+    """x-5's diagonal corners (8.49 m; edges up to 6 m) and the 3x3 grid's opposite
+    corners are pushed off up to their distance; a pair left out because a boat sits
+    between them (a raft's row ends, 6 m, edges up to 6.7 m; the grid's row ends) is
+    not: with its row ends 2.5 m apart a raft boat's velocity is the law's without
+    the push."""
     assert agent_gains(design_for("x-5"), 1).apart_m == {5: pytest.approx(6.0 * math.sqrt(2))}
-    assert agent_gains(design_for("grid-3x3"), 1).apart_m == {3: pytest.approx(3.0), 7: pytest.approx(3.0),
-                                                              9: pytest.approx(6.0 * math.sqrt(2))}
-    design = design_for("raft-2x3")
-    gains = agent_gains(design, 1)
-    assert gains.apart_m == {3: pytest.approx(3.0)}
-    for dist_m, pushed in ((4.5, False), (2.5, True)):
-        view = {2: (0.0, 3.0), 4: (-3.0, 0.0), 5: (-3.0, 3.0), 6: (-3.0, 6.0), 3: (0.8, dist_m)}
-        with_push, _ = law(gains, view)
-        without, _ = law(gains, view, ControlParams(apart_non_neighbours=False))
-        extra = np.array(with_push) - np.array(without)
-        towards_3 = np.array(view[3]) / math.hypot(*view[3])
-        if pushed:
-            assert float(extra @ towards_3) < -0.05
-        else:
-            assert np.allclose(extra, 0.0, atol=1e-12)
+    assert agent_gains(design_for("grid-3x3"), 1).apart_m == {9: pytest.approx(6.0 * math.sqrt(2))}
+    gains = agent_gains(design_for("raft-2x3"), 1)
+    assert gains.apart_m == {}
+    view = {2: (0.0, 3.0), 4: (-3.0, 0.0), 5: (-3.0, 3.0), 6: (-3.0, 6.0), 3: (0.8, 2.5)}
+    assert law(gains, view) == law(gains, view, ControlParams(apart_non_neighbours=False))

@@ -209,12 +209,15 @@ def agent_gains(design: GainDesign, boat_id: int) -> AgentGains:
 
 def push_off_within_m(shape: Shape, boat_id: int, row: Mapping[int, complex]) -> dict[int, float]:
     """The boats boat_id is pushed off while nearer than their distance in the shape:
-    those outside its row farther apart in the shape than the design's longest edge.
+    for a shape with `push_off_folds`, those outside its row farther apart in the
+    shape than the design's longest edge (none for other shapes).
     No edge spans such a pair, and only the whole distance opens a fold (a push that
     stopped short left it half open). A pair nearer than the longest edge was left
     out because a boat sits between them in the shape, and a push along their bearing
     does not bring that boat between them: it freed as many runs as it held
     (docs/formation.md, "The non-neighbour push, swept")."""
+    if not shape.push_off_folds:
+        return {}
     coords = shape.coords
     longest = max(abs(coords[a] - coords[b]) for a, b in shape.sensed_pairs()) * shape.spacing_m
     within = {}

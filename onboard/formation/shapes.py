@@ -37,6 +37,11 @@ Optional `loose_start: {scale, hold_s, ramp_s}`: for big, dense shapes the boats
 first aim at `scale` times the desired distances for hold_s seconds, then shrink
 to the real spacing over ramp_s (law.loose_scale; why: docs/formation.md, "Loose start").
 
+Optional `push_off_folds: true`: each boat also pushes off the boats outside its row
+that the shape puts farther apart than the design's longest edge, while they are
+nearer than that (params.push_off_within_m; why, and the shapes it is measured on:
+docs/formation.md, "The non-neighbour push, swept").
+
 Over 400 lines with the spares block's checks: the loader's checks of every key
 stay together, each naming its key.
 """
@@ -78,6 +83,7 @@ class Shape:
     spares: tuple[int, ...] = ()      # spare bays, in the order they take free places
     fill_order: tuple[int, ...] = ()  # the places (ids drawn there) in the order free ones are filled
     plan_disabled: int = 0            # gain sets for up to this many bays out
+    push_off_folds: bool = False      # push off too-near non-neighbours beyond the longest edge
 
     @property
     def n(self) -> int:
@@ -130,6 +136,7 @@ class Shape:
             **({"loose_start": dict(self.loose_start)} if self.loose_start else {}),
             **({"spares": {"bays": list(self.spares), "fill_order": list(self.fill_order),
                            "plan_disabled": self.plan_disabled}} if self.spares else {}),
+            **({"push_off_folds": True} if self.push_off_folds else {}),
         }
 
 
@@ -182,7 +189,8 @@ def visible_graph(coords: np.ndarray, range_: float, occlusion_radius: float) ->
 def make_shape(name: str, ids, coords, spacing_m: float, adjacency, description: str = "",
                graph_spec: Mapping[str, Any] | None = None, source: str | None = None,
                loose_start: Mapping[str, float] | None = None,
-               spares: tuple[tuple[int, ...], tuple[int, ...], int] | None = None) -> Shape:
+               spares: tuple[tuple[int, ...], tuple[int, ...], int] | None = None,
+               push_off_folds: bool = False) -> Shape:
     """Validated Shape from arrays (used by the loader and by tests)."""
     where = source or name
     ids_t = tuple(int(b) for b in ids)
@@ -214,7 +222,8 @@ def make_shape(name: str, ids, coords, spacing_m: float, adjacency, description:
     return Shape(name=name, ids=ids_t, coords=z, spacing_m=float(spacing_m), adjacency=adj,
                  description=description, graph_spec=dict(graph_spec or {}), source=source,
                  loose_start=dict(loose_start) if loose_start else None,
-                 spares=tuple(bays), fill_order=tuple(order), plan_disabled=int(plan))
+                 spares=tuple(bays), fill_order=tuple(order), plan_disabled=int(plan),
+                 push_off_folds=bool(push_off_folds))
 
 
 def _number(value, where: str, key: str) -> float:
@@ -284,7 +293,7 @@ def shape_from_dict(data: Any, source: str = "<shape>") -> Shape:
     if not isinstance(data, Mapping):
         raise ShapeError(f"{where}: expected a mapping at the top level, got {type(data).__name__}")
     known = {"name", "description", "spacing_m", "agents", "graph", "generated_from",
-             "loose_start", "spares"}
+             "loose_start", "spares", "push_off_folds"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ShapeError(f"{where}: unknown keys {unknown} (known: {sorted(known)})")
@@ -329,7 +338,11 @@ def shape_from_dict(data: Any, source: str = "<shape>") -> Shape:
     spec = data.get("generated_from") or data.get("graph") or {"type": "complete"}
     loose = _loose_start(data.get("loose_start"), where)
     spares = _spares(data.get("spares"), tuple(ids), where)
-    return make_shape(name.strip(), ids, z, float(spacing), adj, description, spec, source, loose, spares)
+    push_off_folds = data.get("push_off_folds", False)
+    if not isinstance(push_off_folds, bool):
+        raise ShapeError(f"{where}: key 'push_off_folds': expected true or false, got {push_off_folds!r}")
+    return make_shape(name.strip(), ids, z, float(spacing), adj, description, spec, source, loose, spares,
+                      push_off_folds)
 
 
 def _id_list(value: Any, where: str, key: str) -> list[int]:

@@ -11,6 +11,10 @@ agents:
   - {id: 3, x: 0.0, y: 0.0}
   - {id: 4, x: -1.0, y: -1.0}
   - {id: 5, x: 1.0, y: -1.0}
+# No edge joins opposite corners (the centre hides them): a fold that puts them side
+# by side meets every edge, so they push off each other (docs/formation.md, "The
+# non-neighbour push, swept").
+push_off_folds: true
 graph:
   type: visible
   range: 2.5

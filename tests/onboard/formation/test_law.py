@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from dataclasses import replace
 
 from onboard.formation.frames import body_to_compass
 from onboard.formation.law import (CompassIntegral, cruise_velocity, formation_velocity, linear_fade,
@@ -262,7 +263,10 @@ def test_only_non_neighbours_beyond_the_longest_edge_are_pushed_off(design_for):
     not: with its row ends 2.5 m apart a raft boat's velocity is the law's without
     the push."""
     assert agent_gains(design_for("x-5"), 1).apart_m == {5: pytest.approx(6.0 * math.sqrt(2))}
-    assert agent_gains(design_for("grid-3x3"), 1).apart_m == {9: pytest.approx(6.0 * math.sqrt(2))}
+    grid = design_for("grid-3x3")
+    assert agent_gains(grid, 1).apart_m == {}       # the grid's shape file does not ask for it
+    folding_grid = replace(grid, shape=replace(grid.shape, push_off_folds=True))
+    assert agent_gains(folding_grid, 1).apart_m == {9: pytest.approx(6.0 * math.sqrt(2))}
     gains = agent_gains(design_for("raft-2x3"), 1)
     assert gains.apart_m == {}
     view = {2: (0.0, 3.0), 4: (-3.0, 0.0), 5: (-3.0, 3.0), 6: (-3.0, 6.0), 3: (0.8, 2.5)}

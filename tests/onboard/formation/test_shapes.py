@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -114,3 +116,13 @@ def test_explicit_directed_edges():
 def test_make_shape_rejects_coincident_points():
     with pytest.raises(ShapeError, match="same desired position"):
         make_shape("dup", [1, 2, 3], [0, 1, 1], 1.0, ~np.eye(3, dtype=bool))
+
+
+def test_push_off_folds_is_a_shape_key_that_must_be_true_or_false(tmp_path):
+    assert load_shape("x-5").push_off_folds and not load_shape("raft-2x3").push_off_folds
+    assert load_shape("x-5").to_dict()["push_off_folds"] is True
+    text = Path(resolve_shape_path("x-5")).read_text().replace("push_off_folds: true", "push_off_folds: 'yes'")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    with pytest.raises(ShapeError, match="key 'push_off_folds'"):
+        load_shape(bad)

@@ -27,7 +27,9 @@ One exception: a change the autopilot's failsafe made (its "GCS/Radio Failsafe"
 text, or MAV_STATE_CRITICAL) on a link whose round trip, measured with TIMESYNC,
 was over the failsafe time is the link's doing, not a person's: the process says
 so, waits until the round trip is back under `reclaim_round_trip_s` and claims
-again (onboard/link/failsafe_hold.py).
+again. What is known of the link's delay (TIMESYNC, the round trip, the failsafe's
+own word and its HOLD) is kept in onboard/link/link_delay.py; this module only asks
+it whether a mode change was the link's doing and claims again when it says so.
 
 A client that does not take control (the idle mission) never claims: it never
 asks for a mode or arming and always hands the RC channels back. When the
@@ -35,8 +37,8 @@ mission is over the client stands down (`stand_down`): it asks for HOLD, and
 disarms if told to, and never claims again, whatever the link does.
 
 It runs past 400 lines because the control policy is one state machine: claiming,
-a loss confirmed by two heartbeats, a hiccup in wall or autopilot time, a hand-over,
-a failsafe on a slow link and a reclaim all read and write the same few fields,
+a loss confirmed by two heartbeats, a hiccup in wall or autopilot time, a hand-over
+and a reclaim all read and write the same few fields,
 and the messages that ask for control are how its transitions act; split, each
 half would reach into the other's state.
 """
@@ -51,7 +53,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from onboard.link.config import AutopilotConfig
 from onboard.control.output import Command, RcOverrideCommand, VelocityCommand
-from onboard.link.failsafe_hold import FailsafeHold, says_link_failsafe
+from onboard.link.link_delay import LinkDelay
 from onboard.link.mavlink_connection import MavlinkConnection
 from onboard.link.round_trip import RoundTrip
 
@@ -182,13 +184,7 @@ class AutopilotClient:
         self._statustexts: deque[tuple[float, int, str]] = deque(maxlen=20)
         self._pending: dict[int, float] = {}
         self._other_autopilots: set[int] = set()
-        self.round_trip = RoundTrip()
-        self._round_trip_long = False    # reported over reclaim_round_trip_s, not yet back under
-        self._last_timesync_boat_s: float | None = None
-        self._now_ms: int | None = None   # the boat's latest time, as the app last gave it
-        self._failsafe_said_wall = float("-inf")   # when the autopilot last said "GCS/Radio Failsafe"
-        self._critical = False           # the last heartbeat said MAV_STATE_CRITICAL (a failsafe stands)
-        self._failsafe_hold: FailsafeHold | None = None
+        self.delay = LinkDelay(self.ap, emit, _STATUSTEXT_KEEP_S)
 
     # ------------------------------------------------------------------ state
     @property
@@ -200,6 +196,11 @@ class AutopilotClient:
     @property
     def wanted_mode_name(self) -> str:
         return ROVER_MODES[self.wanted_mode]
+
+    @property
+    def round_trip(self) -> RoundTrip:
+        """The link's round trip as measured so far (onboard/link/round_trip.py)."""
+        return self.delay.round_trip
 
     def is_from_autopilot(self, msg) -> bool:
         return msg.get_srcSystem() == self.ap.system_id and msg.get_srcComponent() == self.ap.component_id
@@ -218,7 +219,7 @@ class AutopilotClient:
         boat_ms is the boat's time as it stands (onboard/clock.py)."""
         now = self.wall()
         if boat_ms is not None:
-            self._now_ms = boat_ms
+            self.delay.now_ms = boat_ms
         silence = self.silence_s(now)
         self.last_message_wall = now
         if silence is not None and silence > _HICCUP_S:
@@ -238,7 +239,7 @@ class AutopilotClient:
         elif kind == "STATUSTEXT":
             self._on_statustext(msg, now)
         elif kind == "TIMESYNC":
-            self._on_timesync(msg)
+            self.delay.on_timesync(msg)
 
     def handle_other_heartbeat(self, msg, source: str) -> None:
         """A HEARTBEAT from another system: another vehicle's autopilot on this link
@@ -282,7 +283,7 @@ class AutopilotClient:
         # we could not hear it), not as it was before the silence.
         mode = int(msg.custom_mode)
         armed = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
-        self._critical = msg.system_status == mavlink2.MAV_STATE_CRITICAL
+        self.delay.heard_heartbeat(msg.system_status == mavlink2.MAV_STATE_CRITICAL)
         if self._unconfirmed_loss(mode, armed, came_up or hiccup):
             return
         changed = mode != self.mode or armed != self.armed
@@ -339,35 +340,10 @@ class AutopilotClient:
         text = msg.text if isinstance(msg.text, str) else msg.text.decode("utf-8", "replace")
         text = text.rstrip("\x00").strip()
         self._statustexts.append((now, int(msg.severity), text))
-        if says_link_failsafe(text):
-            self._failsafe_said_wall = now
+        self.delay.heard_text(text, now)
         # Severity <= WARNING (4) goes to the screen; everything goes to the log.
         self.emit("autopilot_text", f"autopilot: {text}" if msg.severity <= 4 else None,
                   severity=int(msg.severity), text=text)
-
-    def _on_timesync(self, msg) -> None:
-        """An answer to one of our TIMESYNC requests (a request from the autopilot,
-        tc1 = 0, is not answered: ArduPilot's own are only logged by it)."""
-        if self._now_ms is None:
-            return
-        round_trip_s = self.round_trip.answer(int(msg.ts1), int(msg.tc1), self._now_ms)
-        if round_trip_s is not None:
-            self._watch_round_trip()
-
-    def _watch_round_trip(self) -> None:
-        """Say when the round trip goes over reclaim_round_trip_s and when it is back."""
-        bound = self.round_trip.bound_s(self._now_ms)
-        if bound is None:
-            return
-        limit = self.ap.reclaim_round_trip_s
-        if not self._round_trip_long and bound >= limit:
-            self._round_trip_long = True
-            self.emit("round_trip_long", f"autopilot link's round trip {bound:.1f} s, over "
-                      f"{limit:g} s: commands act on a state that old", round_trip_s=round(bound, 3))
-        elif self._round_trip_long and bound < limit:
-            self._round_trip_long = False
-            self.emit("round_trip_normal", f"autopilot link's round trip back to {bound:.1f} s",
-                      round_trip_s=round(bound, 3))
 
     def recent_statustexts(self) -> list[str]:
         now = self.wall()
@@ -377,7 +353,7 @@ class AutopilotClient:
     def _claim_again(self) -> None:
         if not self.takes_control or self.standing_down:
             return
-        self._failsafe_hold = None
+        self.delay.hold = None
         self._handing_over = None
         self.claiming = True
         self.released = False
@@ -408,22 +384,7 @@ class AutopilotClient:
             elif self.link == "up" and not self.claiming:
                 # The link is fine, so a person or a failsafe did this: step back.
                 self.released = True
-                said = self.wall() - self._failsafe_said_wall <= _STATUSTEXT_KEEP_S
-                # only an autopilot that has answered TIMESYNC can tell the delay from a person
-                measured = self.round_trip.latest_s is not None
-                if self._now_ms is not None and measured and (said or self._critical):
-                    self._failsafe_said_wall = float("-inf")
-                    self._failsafe_hold = FailsafeHold(self._now_ms, self.ap.link_failsafe_s,
-                                                       self.ap.reclaim_round_trip_s)
-                    bound = self.round_trip.bound_s(self._now_ms)
-                    self.emit("failsafe_hold",
-                              f"autopilot's failsafe put it in {self.mode_name} on a live link "
-                              f"(round trip {'unknown' if bound is None else f'{bound:.1f} s'}): RC channels "
-                              f"handed back; a round trip over {self.ap.link_failsafe_s:g} s makes it the "
-                              "link's doing, and control is claimed again once the link is quick",
-                              mode=self.mode_name, armed=self.armed,
-                              round_trip_s=None if bound is None else round(bound, 3))
-                else:
+                if not self.delay.hold_failsafe(self.wall(), self.mode_name, self.armed):
                     self._emit_taken_over()
 
     def _emit_taken_over(self) -> None:
@@ -434,25 +395,12 @@ class AutopilotClient:
                   "lost and regained, or the boat process restarts",
                   mode=self.mode_name, armed=self.armed)
 
-    def _service_failsafe_hold(self, now_ms: int) -> None:
-        """After a failsafe on a live link: tell the link's delay from a person."""
-        hold = self._failsafe_hold
-        verdict = hold.update(self.round_trip, now_ms)
-        if verdict == "delayed":
-            self.emit("failsafe_delayed_link",
-                      f"the link's round trip reached {hold.peak_s:.1f} s, over the failsafe's "
-                      f"{hold.failsafe_s:g} s: the delay, not a person, put the autopilot in "
-                      f"{self.mode_name}; claiming {self.wanted_mode_name} again once the round trip "
-                      f"is under {hold.reclaim_below_s:g} s", round_trip_s=round(hold.peak_s, 3),
-                      failsafe_s=hold.failsafe_s)
-        elif verdict == "reclaim":
-            bound = self.round_trip.bound_s(now_ms)
-            self.emit("failsafe_reclaim", f"the link's round trip is {bound:.1f} s again: claiming "
-                      f"{self.wanted_mode_name} back from the failsafe's {self.mode_name}",
-                      round_trip_s=round(bound, 3), held_s=round((now_ms - hold.seen_ms) / 1000.0, 3))
+    def _service_failsafe_hold(self) -> None:
+        """After a failsafe on a live link: claim again once the delay explains it."""
+        verdict = self.delay.service_hold(self.mode_name, self.wanted_mode_name)
+        if verdict == "reclaim":
             self._claim_again()
         elif verdict == "takeover":
-            self._failsafe_hold = None
             self._emit_taken_over()
 
     def stand_down(self, disarm: bool) -> None:
@@ -461,7 +409,7 @@ class AutopilotClient:
         if self.standing_down:
             return
         self.standing_down = True
-        self._failsafe_hold = None
+        self.delay.hold = None
         self._disarm_at_end = disarm
         self.claiming = False
         self.in_control = False
@@ -501,8 +449,8 @@ class AutopilotClient:
         if self.link == "up" and self.standing_down and self.mode is not None:
             self._service_stand_down(now_s)
             return
-        if self._failsafe_hold is not None and self.link == "up" and self._now_ms is not None:
-            self._service_failsafe_hold(self._now_ms)
+        if self.delay.hold is not None and self.link == "up" and self.delay.now_ms is not None:
+            self._service_failsafe_hold()
         if self.link != "up" or not self.claiming or self.mode is None:
             return
         if self.mode != self.wanted_mode:
@@ -587,7 +535,7 @@ class AutopilotClient:
 
     def send_timesync(self, now_ms: int) -> None:
         """A TIMESYNC request: tc1 = 0, ts1 = our time (ns)."""
-        self.conn.send(mavlink2.MAVLink_timesync_message(0, self.round_trip.request(now_ms)))
+        self.conn.send(mavlink2.MAVLink_timesync_message(0, self.delay.round_trip.request(now_ms)))
 
     def send_heartbeat(self) -> None:
         self._last_heartbeat_sent_wall = self.wall()
@@ -651,25 +599,20 @@ class AutopilotClient:
     def after_tick(self, now_s: float) -> None:
         """Extras of a tick, sent after its command so the command is the step's first answer."""
         self.last_tick_wall = self.wall()
-        self._now_ms = round(now_s * 1000)
+        self.delay.now_ms = round(now_s * 1000)
         if self._last_heartbeat_boat_s is None or now_s - self._last_heartbeat_boat_s >= 1.0 - 1e-9:
             self._last_heartbeat_boat_s = now_s
             self.send_heartbeat()
-        period = self.ap.timesync_period_s
-        if period > 0 and (self._last_timesync_boat_s is None
-                           or now_s - self._last_timesync_boat_s >= period - 1e-9):
-            self._last_timesync_boat_s = now_s
-            self.send_timesync(self._now_ms)
-        if self._round_trip_long:
-            self._watch_round_trip()
+        if self.delay.request_due(now_s):
+            self.send_timesync(self.delay.now_ms)
+        self.delay.after_requests()
         self.service(now_s)
 
     def on_reboot(self) -> None:
         """The autopilot restarted: its streams and mode are back to defaults, and
         what it said of its mode and arming before does not hold any more."""
         self._last_heartbeat_boat_s = None
-        self._last_timesync_boat_s = None
-        self.round_trip.reset()
+        self.delay.on_reboot()
         self.mode = self.armed = None
         self._unconfirmed_state = None
         self.emit("autopilot_reboot", "autopilot rebooted (its time went backwards); "

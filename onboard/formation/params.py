@@ -214,8 +214,8 @@ def push_off_within_m(shape: Shape, boat_id: int, row: Mapping[int, complex]) ->
     No edge spans such a pair, and only the whole distance opens a fold (a push that
     stopped short left it half open). A pair nearer than the longest edge was left
     out because a boat sits between them in the shape, and a push along their bearing
-    does not bring that boat between them: it freed as many runs as it held
-    (docs/formation.md, "The non-neighbour push, swept")."""
+    does not bring that boat between them (docs/formation.md, "The non-neighbour
+    push, swept")."""
     if not shape.push_off_folds:
         return {}
     coords = shape.coords

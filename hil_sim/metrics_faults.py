@@ -144,6 +144,12 @@ def dock_gps_loss_figures(fault: Fault, events: list[dict[str, Any]]) -> dict[st
     }
 
 
+def worst(values: list[float | None]) -> float | None:
+    """The largest of some figures, or None when there are none or one is unknown
+    (a headline over runs or faults is only as known as its worst)."""
+    return None if not values or None in values else max(values)
+
+
 def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path) -> dict[str, Any]:
     """Per fault, and the scenario's headline figures over all its faults (the
     worst of each)."""
@@ -176,7 +182,7 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
     links = [f for f in figures if f["kind"] == "link_drop"]
     if links:
         zeros = [f["thrust_zero_after_loss_s"] for f in links]
-        out["thrust_zero_after_loss_s"] = None if None in zeros else max(zeros)
+        out["thrust_zero_after_loss_s"] = worst(zeros)
         out["thrust_stopped_in_time"] = all(f["thrust_stopped_in_time"] for f in links)
         out["failsafe_time_s"] = max(f["failsafe_time_s"] for f in links)
         out["resumed"] = all(f["resumed"] for f in links)
@@ -187,19 +193,19 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
         out["reacted"] = len(reacted)
         out["time_to_react_s"] = max((f["time_to_react_s"] for f in reacted), default=None)
         recovered = [f["time_to_recover_s"] for f in reacted]
-        out["time_to_recover_s"] = None if not reacted or None in recovered else max(recovered)
+        out["time_to_recover_s"] = worst(recovered)
     docks = [f for f in figures if "docked" in f]
     if docks:
         holds = [f["time_to_hold_s"] for f in docks if f["time_to_hold_s"] is not None]
         out["time_to_hold_s"] = max(holds, default=None)
         resumes = [f["time_to_resume_s"] for f in docks if f["time_to_hold_s"] is not None]
-        out["time_to_resume_s"] = None if not holds or None in resumes else max(resumes)
+        out["time_to_resume_s"] = worst(resumes)
         out["docked"] = all(f["docked"] for f in docks)
     gusts = [f for f in figures if "push_off_max_m" in f]
     if gusts:
         pushes = [f["push_off_max_m"] for f in gusts]
-        out["push_off_max_m"] = None if None in pushes else max(pushes)
+        out["push_off_max_m"] = worst(pushes)
         for key in ("back_within_s", "time_to_recover_s"):
             values = [f[key] for f in gusts]
-            out.setdefault(key, None if None in values else max(values))
+            out.setdefault(key, worst(values))
     return out

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from hil_sim.faults import disabled_bays
-from hil_sim.metrics_faults import _first_time, boat_events, failsafe_times_s, _output_mode
+from hil_sim.metrics_faults import _first_time, boat_events, failsafe_times_s, _output_mode, worst
 from hil_sim.scenario import Scenario
 
 
@@ -83,7 +83,7 @@ def spares_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Pat
         "false_alarms": false_alarms,
         "false_alarm_count": len(false_alarms),
         "spares_used": spares_used,
-        "declare_s_max": None if None in declares or not declares else _round(max(declares)),
-        "swap_s_max": None if None in swaps or not swaps else max(swaps),
+        "declare_s_max": _round(worst(declares)),
+        "swap_s_max": worst(swaps),
         "refilled_s": _round(None if e_t is None else e_t - last_s),
     }

@@ -7,8 +7,8 @@ from onboard.link.link_delay import LinkDelay
 
 def _delay(**cfg):
     events = []
-    delay = LinkDelay(AutopilotConfig(url="udpin:127.0.0.1:14550", system_id=1, **cfg), lambda name, text, **fields: events.append((name, fields)),
-                      text_keep_s=10.0)
+    cfg = AutopilotConfig(url="udpin:127.0.0.1:14550", system_id=1, **cfg)
+    delay = LinkDelay(cfg, lambda name, text, **fields: events.append((name, fields)), text_keep_s=10.0)
     return delay, events
 
 

@@ -7,7 +7,7 @@ tag36h11.c). We checked it two ways (docs/perception.md, "Tag orientation"):
 the code words and bit layout of tag36h11.c reproduce np.rot90(opencv_image, 2)
 exactly for ids 0, 1 and 7, and pupil-apriltags reports the corners of an
 upright OpenCV image in an order two steps round from the official upright
-tag's; tests/hil_sim/camera/test_tag_orientation.py keeps the second check. So the
+tag's; tests/hil_sim/camera/test_cam_tag_orientation.py keeps the second check. So the
 official image is the OpenCV image turned by 180 degrees.
 
 Texture layout: the whole official 10 x 10-cell image (8 x 8 black-bordered

@@ -45,7 +45,7 @@ def add_campaign_command(subparsers) -> None:
         "`scarab swarm` runs on Dask distributed: a LocalCluster on this machine, or an existing "
         "scheduler. Writes DIR/runs.csv, DIR/summary.md and plots. Rerunning the same command skips "
         "finished runs. Needs the [campaign] extra.",
-        examples=[("scarab campaign tests/data/campaign-seeds.yaml --out runs/seeds",
+        examples=[("scarab campaign hil_sim/campaigns/formation-sweeps.yaml --out runs/sweeps",
                    "seed sweeps of every formation scenario on this machine"),
                   ("scarab campaign SPEC --out DIR --scheduler tcp://10.0.0.5:8786",
                    "the same runs on an existing Dask cluster")])

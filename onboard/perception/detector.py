@@ -6,7 +6,7 @@ Both report corners in one convention, the one the rest of perception uses:
   object-point order of cv2.SOLVEPNP_IPPE_SQUARE, tag_layout.tag_corners_in_tag);
 - OpenCV's pixel convention (pixel (0, 0)'s centre at (0.0, 0.0)).
 What each library returns, measured on rendered tags with known corners
-(tests/onboard/perception/test_corner_conventions.py, docs/perception.md):
+(tests/onboard/perception/test_vision_corner_conventions.py, docs/perception.md):
 - pupil-apriltags: corners wind the other way, starting at the bottom-left
   (BL, BR, TR, TL), and sit +0.5 px in x and y (the library puts pixel centres at
   half-integers): ours = theirs[::-1] - 0.5.

@@ -109,11 +109,11 @@ class Scenario:
         return max(1, round(self.control_period_s * self.physics_rate_hz))
 
 
-def resolve_scenario_path(name_or_path: str) -> Path:
+def resolve_scenario_path(name_or_path: str | Path) -> Path:
     """A bare name like `line` means the packaged scenario; anything else is a path."""
     candidate = Path(name_or_path)
     packaged = SCENARIO_DIR / f"{name_or_path}.yaml"
-    bare_name = "/" not in name_or_path and candidate.suffix not in (".yaml", ".yml")
+    bare_name = "/" not in str(name_or_path) and candidate.suffix not in (".yaml", ".yml")
     if bare_name and packaged.is_file():
         return packaged           # a folder of that name in the working directory is no scenario
     if candidate.suffix in (".yaml", ".yml") or candidate.exists():

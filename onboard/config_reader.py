@@ -347,18 +347,50 @@ def read_text_file(path: str | Path, kind: str = "YAML file") -> str:
                             f"expected a {kind} saved as UTF-8") from None
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a mapping key given twice: plain YAML keeps the last
+    value silently, so a field file's second `speed_mps:` would win unnoticed."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: set = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    repeated = key in seen
+                    seen.add(key)
+                except TypeError:        # an unhashable key: the base class names it
+                    continue
+                if repeated:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"key {key!r} is given twice", key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+
+def parse_yaml_text(text: str, path: str | Path) -> Any:
+    """The YAML document in text (None when empty); ValueError with one line naming
+    the file, the line and column and the parser's problem (a key given twice too)."""
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}, column {mark.column + 1}:" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ValueError(f"{path}:{where} not valid YAML ({problem})") from None
+
+
 def read_yaml_document(path: str | Path, kind: str, error: type[Exception]) -> Any:
     """A YAML file's document (None when the file is empty), for a loader whose
-    errors are `error`: the file's problem (read_text_file) or the parser's first
-    line, each naming the file."""
+    errors are `error`: the file's problem (read_text_file) or the parser's, each
+    naming the file."""
     try:
         text = read_text_file(path, kind)
     except FileTextError as exc:
         raise error(str(exc)) from None
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise error(f"{path}: not valid YAML: {exc}".splitlines()[0]) from None
+        return parse_yaml_text(text, path)
+    except ValueError as exc:
+        raise error(str(exc)) from None
 
 
 def read_yaml_file(path: str | Path, what: str = "at least boat_id and mission") -> Any:
@@ -370,12 +402,9 @@ def read_yaml_file(path: str | Path, what: str = "at least boat_id and mission")
     except FileTextError as exc:
         raise ConfigError(str(exc)) from None
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}, column {mark.column + 1}:" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{path}:{where} not valid YAML ({problem})") from None
+        data = parse_yaml_text(text, path)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     if data is None:
         raise ConfigError(f"{path}: file is empty (expected {what})")
     return data

@@ -119,3 +119,11 @@ def test_a_start_that_cannot_be_connected_is_refused_naming_the_key(tmp_path):
                              f"shape: {Path(__file__).resolve().parents[1] / 'data' / 'triangle.yaml'}"))
     with pytest.raises(ScenarioError, match="start_connected_within_m"):
         load_scenario(str(path))
+
+
+def test_a_scenario_key_given_twice_is_refused(tmp_path):
+    text = (Path(__file__).parents[2] / "hil_sim" / "scenarios" / "line.yaml").read_text() + "duration_s: 10\n"
+    path = tmp_path / "twice.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match="key 'duration_s' is given twice"):
+        load_scenario(path)

@@ -158,3 +158,12 @@ def test_log_path_placeholders():
     assert path.name.startswith("boat3-19") and path.suffix == ".jsonl"
     msg = _error(_with("log.path", "boat{id}.jsonl"))
     assert "log.path" in msg and "{boat_id}" in msg
+
+
+def test_a_key_given_twice_is_refused_with_its_line(tmp_path: Path):
+    """Plain YAML keeps a repeated key's last value; a field file with two
+    `stream_rate_hz:` lines would run on whichever came last, unnoticed."""
+    twice = tmp_path / "twice.yaml"
+    twice.write_text("boat_id: 1\nautopilot:\n  stream_rate_hz: 10\n  stream_rate_hz: 20\n")
+    with pytest.raises(ConfigError, match=r"line 4, column 3: not valid YAML \(key 'stream_rate_hz' is given twice\)"):
+        load_config(twice)

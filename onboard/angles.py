@@ -1,6 +1,6 @@
 """Angles: the one wrap of the project.
 
-Convention (docs/architecture.md, "Frames"): headings and angle differences are
+Convention (docs/architecture.md, "Contracts", Frames): headings and angle differences are
 in (-pi, pi]; the closed side is +pi, so 'south' has one representation.
 """
 from __future__ import annotations

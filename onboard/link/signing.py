@@ -1,4 +1,4 @@
-"""MAVLink 2 signing of the autopilot link (docs/rf.md, "Signing").
+"""MAVLink 2 signing of the autopilot link (docs/rf.md, "MAVLink 2 signing on the autopilot link").
 
 A boat's key is a file of its own (`autopilot.signing_key`): 32 bytes, raw or as
 64 hex digits, readable by its owner alone (a key group or others can read is

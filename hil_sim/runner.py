@@ -4,8 +4,11 @@ The simulator owns time. Each control step (scenario.control_period_s, 0.1 s by
 default) is a lockstep boundary: telemetry for that instant goes out, and at
 `--speed max` each attached boat's autopilot and hull run the step's substeps
 (>= 50 Hz) as soon as that boat's companion has answered (sent a control
-command), or after a timeout; see _lockstep_control_step. At a real-time factor
-the loop never waits for boats; it sleeps to keep sim time = factor * wall time.
+command), or after a timeout; the exchange is hil_sim/lockstep.py. At a
+real-time factor the loop never waits for boats; it sleeps to keep sim time =
+factor * wall time. This module holds time and the order of a step: faults
+(hil_sim/fault_effects.py), the autopilot loop, the hull's physics, then what
+leaves the simulator at the new instant (perception first, then telemetry).
 
 The emulated autopilots boot at scenario time 0: their time_boot_ms is the
 scenario time, and the boat processes take their clock from it. Whether the
@@ -24,10 +27,11 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from hil_sim.autopilot import AutopilotEmulator
-from hil_sim.autopilot.link_delay import stepped_link_delay
 from hil_sim.end_conditions import (formation_within, mission_complete, on_stations, scoring_shape,
                                     station_hold_start)
+from hil_sim.fault_effects import apply_faults
 from hil_sim.faults import NO_FAULTS, Fault, FaultSchedule, FaultState, disabled_bays
+from hil_sim.lockstep import LockstepExchange
 from hil_sim.physics.environment import Environment, environment_config_from_mapping
 from hil_sim.physics.thrusters import pwm_to_command
 from hil_sim.physics.vessel import Vessel
@@ -92,20 +96,7 @@ class RunSummary:
     unconfirmed_sends: int = 0
 
 
-class SimRunner:
-    # A boat that misses this many steps in a row is treated as gone (crashed, link
-    # down) and no longer waited for, so one dead boat cannot slow the swarm to the
-    # timeout rate; it is waited for again as soon as it answers.
-    DETACH_AFTER_MISSED_STEPS = 3
-    # How long, in wall seconds, a lockstep boundary waits for a boat. A timeout
-    # makes the run depend on the machine's load, so the wait is what a slow
-    # boat can never need: with cameras, a boat runs every frame of the step
-    # through the detector, which on a loaded machine took more than the
-    # sensor fidelity's 2 s. A boat whose perception stream closed (its process
-    # is gone) is not waited for at all.
-    LOCKSTEP_TIMEOUT_S = 2.0
-    CAMERA_LOCKSTEP_TIMEOUT_S = 60.0
-
+class SimRunner(LockstepExchange):
     def __init__(self, scenario: Scenario, *, speed_factor: float | None, port_base: int = 14550,
                  log: RunLog | None = None, lockstep_timeout_s: float | None = None,
                  wait_for_boats: bool = False, startup_timeout_s: float = 60.0,
@@ -133,7 +124,7 @@ class SimRunner:
         if serial_outages and self.serial_dir is None:
             raise ValueError("a serial outage needs the boats' serial ports (--serial DIR)")
         self.faults = FaultSchedule(scenario.faults + tuple(faults) + outage_faults,
-                                    on_event=self._fault_event, serial_outages=serial_outages)
+                                    on_event=self.log.event if self.log else None, serial_outages=serial_outages)
         self.environment = Environment(environment_config_from_mapping(scenario.environment),
                                        seed=scenario.seed)
         self.sim_time_s = 0.0
@@ -255,7 +246,7 @@ class SimRunner:
         dt_s = self.scenario.physics_dt_s
         now_s = step * dt_s
         if self.faults:
-            self._apply_faults(boat, now_s)
+            apply_faults(boat, self.faults.at(boat.boat_id, now_s), now_s, self.scenario, self.log)
         if read_link:
             boat.autopilot.handle_incoming(now_s)
         pwm_us = boat.autopilot.update(now_s, dt_s, self._autopilot_view(boat))
@@ -323,37 +314,6 @@ class SimRunner:
             _, header, payload = boat.perception_queue.pop(0)
             boat.perception.send(header, payload)
 
-    def _apply_faults(self, boat: SimBoat, now_s: float) -> None:
-        """What the boat's faults do at now_s, applied to its link, its autopilot's GPS
-        and serial port (the thruster and camera faults act where their commands and
-        frames pass)."""
-        was, now = boat.faults, self.faults.at(boat.boat_id, now_s)
-        if was.link_dropped and not now.link_dropped and not boat.attached:
-            # the link is back and its process is alive: wait for it again, so
-            # the steps after the drop do not depend on how fast it reconnects
-            boat.attached, boat.missed_steps = True, 0
-            if self.log:
-                self.log.event("boat_attached", now_s, boat=boat.boat_id, reason="its link is back")
-        boat.autopilot.set_link_down(now.link_dropped)
-        step = round(now_s / self.scenario.physics_dt_s)
-        boat.autopilot.set_link_delay(*stepped_link_delay(
-            boat.autopilot.link_delay_s, now.link_delay_s, step, self.scenario.physics_dt_s,
-            self.scenario.substeps_per_control_step, self.scenario.control_period_s))
-        if was.gps_lost or now.gps_lost:
-            boat.autopilot.set_gps_lost(now.gps_lost)
-        port = boat.autopilot.serial
-        if port is not None and port.present == now.serial_gone:
-            device = port.device_name
-            boat.autopilot.set_serial_present(not now.serial_gone)
-            if self.log:
-                self.log.event("serial_gone" if now.serial_gone else "serial_back", now_s, boat=boat.boat_id,
-                               device=device if now.serial_gone else port.device_name)
-        boat.faults = now
-
-    def _fault_event(self, name: str, now_s: float, **fields) -> None:
-        if self.log:
-            self.log.event(name, now_s, **fields)
-
     @property
     def _cameras_on(self) -> bool:
         return bool(self.boats) and self.boats[0].camera_rig is not None
@@ -363,146 +323,6 @@ class SimRunner:
         if self.scenario_wall_start is None:
             return 0.0
         return self.sim_time_s / max(1e-9, time.monotonic() - self.scenario_wall_start)
-
-    # -------------------------------------------------------------- lockstep
-
-    @property
-    def _boats_step_apart(self) -> bool:
-        """Whether, in lockstep, each boat may run its substeps as soon as it has
-        answered rather than after the slowest boat. Nothing couples boats inside
-        a control step except what samples them all at one instant: camera frames
-        (any substep) and neighbour records with no latency. Records sensed at a
-        boundary with latency > 0 are due after it, so a boat that is already at
-        the next boundary has everything it could have had."""
-        if not self.lockstep or self._cameras_on:
-            return False
-        return self.relative_sensor is None or self.relative_sensor.config.latency_s > 0
-
-    def _lockstep_control_step(self, substeps: int) -> None:
-        """One control step in lockstep: wait until every attached boat answered
-        this boundary (or the timeout), and run the step's substeps.
-
-        When boats may step apart, each boat's substeps run the moment it answers
-        and its next boundary's telemetry leaves at once, so the simulator's
-        physics for one boat overlaps the other boats' control work: on two cores
-        the step costs about the larger of the two, not their sum. Every boat
-        still sees the same instants, commands and records as when all step
-        together (the run logs are identical)."""
-        apart = self._boats_step_apart
-        first_step = self._physics_steps
-        deadline = time.monotonic() + self.lockstep_timeout_s
-        now_s = self.sim_time_s
-        waiting: list[SimBoat] = []
-        for boat in self.boats:
-            if boat.attached and boat.faults.link_dropped:
-                # its answers cannot reach the autopilot: waiting would only time out
-                self._detach(boat, "its link is dropped (fault)")
-            if self._take_answer(boat) or not boat.attached or not self._has_to_answer(boat, now_s):
-                if apart:
-                    self._advance_boat_through_step(boat, first_step, substeps, read_link=True)
-            else:
-                waiting.append(boat)
-        while waiting:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                break
-            readable, _, _ = select.select([b.autopilot.fileno() for b in waiting], [], [],
-                                           min(remaining, self.PEER_CHECK_S))
-            still_waiting = []
-            for boat in waiting:
-                if boat.autopilot.fileno() in readable:
-                    boat.autopilot.handle_incoming(now_s)
-                if not self._take_answer(boat):
-                    if boat.perception is not None and not readable and boat.perception.peer_gone():
-                        self._detach(boat, "its perception stream closed")
-                        continue
-                    still_waiting.append(boat)
-                elif apart:
-                    self._advance_boat_through_step(boat, first_step, substeps, read_link=False)
-            waiting = still_waiting
-        for boat in waiting:
-            self.lockstep_timeouts += 1
-            boat.missed_steps += 1
-            if boat.missed_steps >= self.DETACH_AFTER_MISSED_STEPS:
-                self._detach(boat, f"no answer for {boat.missed_steps} control steps")
-            if apart:
-                self._advance_boat_through_step(boat, first_step, substeps, read_link=True)
-        if apart:
-            self._physics_steps = first_step + substeps
-            self.sim_time_s = self._physics_steps * self.scenario.physics_dt_s
-        else:
-            for _ in range(substeps):
-                self._substep()
-
-    @staticmethod
-    def _has_to_answer(boat: SimBoat, now_s: float) -> bool:
-        """Whether the boat has this boundary's telemetry to answer: on a delayed
-        link, not while the first delayed boundary is still on its way (a boat
-        answers the boundary it receives, the one a delay before)."""
-        return not boat.autopilot.link_delay_s or boat.autopilot.delivered_s == now_s
-
-    # While waiting for boats, look this often whether a waited-for boat's
-    # perception stream has closed.
-    PEER_CHECK_S = 0.5
-
-    def _detach(self, boat: SimBoat, reason: str) -> None:
-        if boat.attached and self.log:
-            self.log.event("boat_detached", self.sim_time_s, boat=boat.boat_id, reason=reason)
-        boat.attached = False
-
-    def _take_answer(self, boat: SimBoat) -> bool:
-        """True when the boat has sent a command since the last boundary; it is
-        then (again) attached and its answer time is recorded."""
-        count = boat.autopilot.companion_command_count
-        if count <= boat.answers_seen:
-            return False
-        if boat.telemetry_sent_wall is not None and boat.attached:
-            self.step_latencies_ms.append(1000.0 * (time.monotonic() - boat.telemetry_sent_wall))
-        if not boat.attached and self.log:
-            self.log.event("boat_attached", self.sim_time_s, boat=boat.boat_id)
-        boat.answers_seen = count
-        boat.attached = True
-        boat.missed_steps = 0
-        return True
-
-    def _advance_boat_through_step(self, boat: SimBoat, first_step: int, substeps: int,
-                                   *, read_link: bool) -> None:
-        """One boat through a whole control step, sending what is due at each of
-        its instants."""
-        dt_s = self.scenario.physics_dt_s
-        for j in range(substeps):
-            self._advance_boat(boat, first_step + j, read_link=read_link and j == 0)
-            self._emit_boat(boat, (first_step + j + 1) * dt_s)
-
-    def _wait_for_all_boats(self, on_progress: Callable[[str], None] | None) -> bool:
-        """Before the scenario starts, hold time at zero until every companion has
-        sent its first packet (a boat process announces itself with a heartbeat
-        before it has heard the autopilot). Nothing is simulated or sent while
-        waiting, so the run that follows does not depend on how long this took.
-        False on timeout or stop."""
-        start = time.monotonic()
-        last_note = 0.0
-        while not self.stop_requested:
-            for boat in self.boats:
-                boat.autopilot.handle_incoming(0.0)
-            missing = [b.boat_id for b in self.boats if b.autopilot.companion_message_count == 0]
-            if not missing:
-                # what arrived so far announced the boats; answers start with step 0
-                for boat in self.boats:
-                    boat.answers_seen = boat.autopilot.companion_command_count
-                    boat.attached = True
-                    if self.log:
-                        self.log.event("boat_attached", 0.0, boat=boat.boat_id)
-                return True
-            waited = time.monotonic() - start
-            if waited > self.startup_timeout_s:
-                return False
-            if on_progress and waited - last_note >= 2.0:
-                last_note = waited
-                on_progress(f"waiting for boats {', '.join(map(str, missing))} to connect "
-                            f"({waited:.0f} s)")
-            select.select([b.autopilot.fileno() for b in self.boats], [], [], 0.05)
-        return False
 
     # ------------------------------------------------------------------ run
 

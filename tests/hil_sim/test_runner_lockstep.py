@@ -1,4 +1,4 @@
-"""The lockstep runner steps each boat as soon as it may (hil_sim/runner.py,
+"""The lockstep runner steps each boat as soon as it may (hil_sim/lockstep.py,
 _lockstep_control_step). Stepping boats one after another through a control
 step must give exactly what stepping them all together gives: nothing in the
 water couples boats inside a step."""

@@ -8,7 +8,7 @@ real-time factor as a share of the floor's. The floor keeps, per boat:
   the same parsing of what the boat sends; the same lockstep wait (telemetry
   of a boundary out, every boat's command in, then the next step);
 - on the boat's side, its own process that asks for the streams a formation
-  boat asks for (onboard/link/autopilot_client.py), parses every message and
+  boat asks for (onboard/link/autopilot_commands.py), parses every message and
   answers each control boundary with an RC_CHANNELS_OVERRIDE, as the
   steer_throttle output does.
 It leaves out the hulls' physics, the autopilots' control loops, sensing and
@@ -102,7 +102,7 @@ def run_floor_boat(boat_id: int, port_base: int) -> None:
 
     from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-    from onboard.link.autopilot_client import SLOW_STREAMS, STREAMS
+    from onboard.link.autopilot_commands import SLOW_STREAMS, STREAMS
 
     mav = mavlink2.MAVLink(None, srcSystem=boat_id, srcComponent=191)
     mav.robust_parsing = True

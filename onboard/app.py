@@ -334,7 +334,7 @@ class BoatProcess:
     def _send(self, cmd, now_s: float) -> None:
         try:
             # One datagram per tick (the reader's bundle, or the settle timer's).
-            self.client.send_command(cmd, self.latest_ap_ms or 0)
+            self.client.commands.send_command(cmd, self.latest_ap_ms or 0)
             self.client.after_tick(now_s)
         except Exception as exc:
             self.error("sending command", exc)
@@ -374,7 +374,7 @@ class BoatProcess:
                 self.perception.start(self.loop)
                 await self._wait_for_stream()
             if not self.stopping.is_set():
-                self.client.send_heartbeat()   # udpout: our first packet makes the autopilot answer us
+                self.client.commands.send_heartbeat()   # udpout: our first packet makes the autopilot answer us
             supervisor = asyncio.create_task(self._supervise())
             flusher = asyncio.create_task(self._flush_periodically())
             try:
@@ -441,7 +441,7 @@ class BoatProcess:
     def _shutdown(self) -> None:
         try:
             with self.conn.bundle():
-                self.client.send_command(self.output.neutral(), self.latest_ap_ms or 0)
+                self.client.commands.send_command(self.output.neutral(), self.latest_ap_ms or 0)
                 if self.cfg.on_exit == "hold_mode" and self.client.link == "up":
                     self.client.send_hold()
         except Exception as exc:

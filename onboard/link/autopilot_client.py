@@ -1,5 +1,7 @@
-"""The boat computer as a companion of its autopilot: heartbeat, telemetry
-streams, mode and arming, link supervision, and the per-tick command.
+"""The boat computer as a companion of its autopilot: when to send the heartbeat,
+ask for telemetry streams, mode and arming, and link supervision. How each of
+these and the per-tick command is written in MAVLink is
+onboard/link/autopilot_commands.py (`self.commands`).
 
 Two clocks, each for its own job (DESIGN.md "Time"):
 - autopilot time (boat clock, onboard/clock.py) for everything on the control
@@ -38,9 +40,8 @@ disarms if told to, and never claims again, whatever the link does.
 
 It runs past 400 lines because the control policy is one state machine: claiming,
 a loss confirmed by two heartbeats, a hiccup in wall or autopilot time, a hand-over
-and a reclaim all read and write the same few fields,
-and the messages that ask for control are how its transitions act; split, each
-half would reach into the other's state.
+and a reclaim all read and write the same few fields; split, each half would reach
+into the other's state. The encoders it acts through are their own module.
 """
 from __future__ import annotations
 
@@ -52,7 +53,7 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from onboard.link.config import AutopilotConfig
-from onboard.control.output import Command, RcOverrideCommand, VelocityCommand
+from onboard.link.autopilot_commands import AutopilotCommands
 from onboard.link.link_delay import LinkDelay
 from onboard.link.mavlink_connection import MavlinkConnection
 from onboard.link.round_trip import RoundTrip
@@ -64,25 +65,6 @@ ROVER_MODES = {
 }
 WANTED_MODE = {"steer_throttle": mavlink2.ROVER_MODE_MANUAL, "guided": mavlink2.ROVER_MODE_GUIDED}
 
-# Streams the boat asks for: those its control tick reads at autopilot.stream_rate_hz,
-# the others at autopilot.monitor_rate_hz (SYSTEM_TIME and SYS_STATUS at 1 Hz).
-STREAMS = (
-    mavlink2.MAVLINK_MSG_ID_ATTITUDE,
-    mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-    mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
-    mavlink2.MAVLINK_MSG_ID_RAW_IMU,
-    mavlink2.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW,
-)
-SLOW_STREAMS = (mavlink2.MAVLINK_MSG_ID_SYSTEM_TIME, mavlink2.MAVLINK_MSG_ID_SYS_STATUS)
-# REQUEST_DATA_STREAM groups covering the same messages (ArduPilot's SRx_ groups:
-# EXTRA1 = ATTITUDE, POSITION = LOCAL/GLOBAL_POSITION, RAW_SENSORS = RAW_IMU,
-# RC_CHANNELS = SERVO_OUTPUT_RAW, EXTRA3 = SYSTEM_TIME, EXTENDED_STATUS = SYS_STATUS).
-LEGACY_STREAMS = (
-    mavlink2.MAV_DATA_STREAM_EXTRA1, mavlink2.MAV_DATA_STREAM_POSITION,
-    mavlink2.MAV_DATA_STREAM_RAW_SENSORS, mavlink2.MAV_DATA_STREAM_RC_CHANNELS,
-    mavlink2.MAV_DATA_STREAM_EXTRA3, mavlink2.MAV_DATA_STREAM_EXTENDED_STATUS,
-)
-
 MAV_RESULT_NAMES = {
     0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
     5: "IN_PROGRESS", 6: "CANCELLED",
@@ -93,7 +75,6 @@ COMMAND_NAMES = {
     mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL: "set message interval",
 }
 
-UINT16_IGNORE = 65535
 _HICCUP_S = 1.0              # a silence this long (wall or autopilot time) re-enables claiming on its own
 _STREAM_CHECK_S = 3.0        # wall seconds to wait for telemetry after asking for it
 _WAITING_REPEAT_S = 5.0      # repeat "no heartbeat yet" this often
@@ -168,7 +149,6 @@ class AutopilotClient:
         self._unconfirmed_state: tuple[int, bool] | None = None   # (mode, armed) said once, not yet twice
         self._mode_backoff = _Backoff(self.ap.retry_initial_s, self.ap.retry_max_s)
         self._arm_backoff = _Backoff(self.ap.retry_initial_s, self.ap.retry_max_s)
-        self._set_mode_legacy = False    # DO_SET_MODE unsupported -> SET_MODE message
 
         self._streams_requested_wall: float | None = None
         self._stream_attempts = 0
@@ -180,11 +160,10 @@ class AutopilotClient:
         self._unheard_since_heartbeat = False
         self._last_boot_ms: int | None = None
         self._last_heartbeat_boat_s: float | None = None
-        self._last_heartbeat_sent_wall = float("-inf")
         self._statustexts: deque[tuple[float, int, str]] = deque(maxlen=20)
-        self._pending: dict[int, float] = {}
         self._other_autopilots: set[int] = set()
         self.delay = LinkDelay(self.ap, emit, _STATUSTEXT_KEEP_S)
+        self.commands = AutopilotCommands(self.ap, conn, wall_clock)
 
     # ------------------------------------------------------------------ state
     @property
@@ -316,7 +295,6 @@ class AutopilotClient:
 
     def _on_ack(self, msg) -> None:
         command, result = int(msg.command), int(msg.result)
-        self._pending.pop(command, None)
         name = COMMAND_NAMES.get(command, f"command {command}")
         if command == mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL:
             if result != mavlink2.MAV_RESULT_ACCEPTED and not self._legacy_streams:
@@ -324,13 +302,13 @@ class AutopilotClient:
                 self.emit("streams_fallback", "autopilot refused SET_MESSAGE_INTERVAL "
                           f"({MAV_RESULT_NAMES.get(result, result)}); using REQUEST_DATA_STREAM",
                           result=MAV_RESULT_NAMES.get(result, result))
-                self._send_legacy_stream_requests()
+                self.commands.send_legacy_stream_requests()
             return
         if result in (mavlink2.MAV_RESULT_ACCEPTED, mavlink2.MAV_RESULT_IN_PROGRESS):
             self.emit("command_accepted", None, command=name)
             return
         if command == mavlink2.MAV_CMD_DO_SET_MODE and result == mavlink2.MAV_RESULT_UNSUPPORTED:
-            self._set_mode_legacy = True
+            self.commands.set_mode_legacy = True   # DO_SET_MODE unsupported -> SET_MODE message
         texts = self.recent_statustexts()
         why = f"; autopilot says: {' | '.join(texts)}" if texts else ""
         self.emit("command_refused", f"autopilot refused {name}: {MAV_RESULT_NAMES.get(result, result)}{why}",
@@ -431,12 +409,12 @@ class AutopilotClient:
         if self.mode != hold:
             if self._mode_backoff.due(now_s):
                 self._mode_backoff.fired(now_s)
-                self.send_set_mode(hold)
+                self.commands.send_set_mode(hold)
             return
         if self._disarm_at_end and self.armed:
             if self._arm_backoff.due(now_s):
                 self._arm_backoff.fired(now_s)
-                self.send_arm(False)
+                self.commands.send_arm(False)
             return
         if not self._stood_down:
             self._stood_down = True
@@ -458,7 +436,7 @@ class AutopilotClient:
                 return
             if self._mode_backoff.due(now_s):
                 self._mode_backoff.fired(now_s)
-                self.send_set_mode(self.wanted_mode)
+                self.commands.send_set_mode(self.wanted_mode)
                 if self._mode_backoff.attempts in (1, 4) or self._mode_backoff.attempts % 10 == 0:
                     self.emit("set_mode", f"asking autopilot for {self.wanted_mode_name} "
                               f"(attempt {self._mode_backoff.attempts})", mode=self.wanted_mode_name,
@@ -466,7 +444,7 @@ class AutopilotClient:
             return
         if not self.armed and self.ap.auto_arm and self._arm_backoff.due(now_s):
             self._arm_backoff.fired(now_s)
-            self.send_arm(True)
+            self.commands.send_arm(True)
             if self._arm_backoff.attempts in (1, 4) or self._arm_backoff.attempts % 10 == 0:
                 self.emit("arm", f"arming (attempt {self._arm_backoff.attempts})",
                           attempt=self._arm_backoff.attempts)
@@ -516,8 +494,8 @@ class AutopilotClient:
                           lost_s=round(now - self.lost_since_wall, 1))
         # Heartbeat on wall time while the tick is not running (no telemetry, link down).
         ticking = self.last_tick_wall is not None and now - self.last_tick_wall < _WALL_HEARTBEAT_S
-        if not ticking and now - self._last_heartbeat_sent_wall >= _WALL_HEARTBEAT_S:
-            self.send_heartbeat()
+        if not ticking and now - self.commands.heartbeat_sent_wall >= _WALL_HEARTBEAT_S:
+            self.commands.send_heartbeat()
 
     def steering_telemetry(self) -> tuple[str, ...]:
         """The messages the control tick reads (asked for at stream_rate_hz)."""
@@ -526,75 +504,12 @@ class AutopilotClient:
     def has_required_telemetry(self) -> bool:
         return all(kind in self.seen_types for kind in self.steering_telemetry())
 
-    # ------------------------------------------------------------------ sending
-    def _command_long(self, command: int, *params: float) -> None:
-        p = list(params) + [0.0] * (7 - len(params))
-        self._pending[command] = self.wall()
-        self.conn.send(mavlink2.MAVLink_command_long_message(
-            self.ap.system_id, self.ap.component_id, command, 0, *p))
-
-    def send_timesync(self, now_ms: int) -> None:
-        """A TIMESYNC request: tc1 = 0, ts1 = our time (ns)."""
-        self.conn.send(mavlink2.MAVLink_timesync_message(0, self.delay.round_trip.request(now_ms)))
-
-    def send_heartbeat(self) -> None:
-        self._last_heartbeat_sent_wall = self.wall()
-        self.conn.send(mavlink2.MAVLink_heartbeat_message(
-            mavlink2.MAV_TYPE_ONBOARD_CONTROLLER, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
-            mavlink2.MAV_STATE_ACTIVE, 3))
-
+    # ------------------------------------------------------------------ asking (encoded by autopilot_commands.py)
     def request_streams(self) -> None:
         self._streams_requested_wall = self.wall()
         self._stream_attempts += 1
-        fast = set(self.steering_telemetry())
-        for msg_id in STREAMS:
-            # What the control tick reads at the stream rate; the rest (logged, watched)
-            # at the monitor rate: on a 10 Hz formation tick that is under two messages
-            # a tick to parse instead of five.
-            rate_hz = (self.ap.stream_rate_hz if mavlink2.mavlink_map[msg_id].msgname in fast
-                       else min(self.ap.monitor_rate_hz, self.ap.stream_rate_hz))
-            self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, int(round(1e6 / rate_hz)))
-        for msg_id in SLOW_STREAMS:
-            self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1_000_000)
-        if self._legacy_streams:
-            self._send_legacy_stream_requests()
-        for msg_id, rate_hz in self.extra_streams_hz.items():
-            self._command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, int(round(1e6 / rate_hz)))
-
-    def _send_legacy_stream_requests(self) -> None:
-        rate = max(1, int(round(self.ap.stream_rate_hz)))
-        for stream in LEGACY_STREAMS:
-            self.conn.send(mavlink2.MAVLink_request_data_stream_message(
-                self.ap.system_id, self.ap.component_id, stream, rate, 1))
-
-    def send_set_mode(self, custom_mode: int) -> None:
-        if self._set_mode_legacy:
-            self.conn.send(mavlink2.MAVLink_set_mode_message(
-                self.ap.system_id, mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode))
-        else:
-            self._command_long(mavlink2.MAV_CMD_DO_SET_MODE,
-                               mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode)
-
-    def send_arm(self, arm: bool) -> None:
-        self._command_long(mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0)
-
-    def send_command(self, cmd: Command, ap_time_ms: int) -> None:
-        """The one command message of a control tick."""
-        if isinstance(cmd, RcOverrideCommand):
-            channels = [UINT16_IGNORE] * 8
-            channels[cmd.steering_channel - 1] = 0 if cmd.released else cmd.steering_pwm_us
-            channels[cmd.throttle_channel - 1] = 0 if cmd.released else cmd.throttle_pwm_us
-            # Channels 9..18: 0 means "ignore" there (MAVLink RC_CHANNELS_OVERRIDE).
-            self.conn.send(mavlink2.MAVLink_rc_channels_override_message(
-                self.ap.system_id, self.ap.component_id, *channels, *([0] * 10)))
-        elif isinstance(cmd, VelocityCommand):
-            # type_mask 0x0DE7: use vx, vy, vz only; ignore position, acceleration, yaw, yaw rate.
-            self.conn.send(mavlink2.MAVLink_set_position_target_local_ned_message(
-                ap_time_ms & 0xFFFFFFFF, self.ap.system_id, self.ap.component_id,
-                mavlink2.MAV_FRAME_LOCAL_NED, 0x0DE7, 0.0, 0.0, 0.0,
-                cmd.vel_north_mps, cmd.vel_east_mps, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
-        else:
-            raise TypeError(f"not a command: {cmd!r}")
+        self.commands.request_streams(self.steering_telemetry(), self.extra_streams_hz,
+                                      legacy=self._legacy_streams)
 
     def after_tick(self, now_s: float) -> None:
         """Extras of a tick, sent after its command so the command is the step's first answer."""
@@ -602,9 +517,9 @@ class AutopilotClient:
         self.delay.now_ms = round(now_s * 1000)
         if self._last_heartbeat_boat_s is None or now_s - self._last_heartbeat_boat_s >= 1.0 - 1e-9:
             self._last_heartbeat_boat_s = now_s
-            self.send_heartbeat()
+            self.commands.send_heartbeat()
         if self.delay.request_due(now_s):
-            self.send_timesync(self.delay.now_ms)
+            self.commands.send_timesync(self.delay.round_trip.request(self.delay.now_ms))
         self.delay.after_requests()
         self.service(now_s)
 
@@ -621,14 +536,14 @@ class AutopilotClient:
         self.request_streams()
 
     def send_hold(self) -> None:
-        self.send_set_mode(mavlink2.ROVER_MODE_HOLD)
+        self.commands.send_set_mode(mavlink2.ROVER_MODE_HOLD)
 
     def hand_over(self, custom_mode: int) -> None:
         """Ask the autopilot to take over in `custom_mode` (a swarm command's RTL):
         once it reports that mode, the RC channels are handed back, with no claim to
         control until `reclaim`."""
         self._handing_over = custom_mode
-        self.send_set_mode(custom_mode)
+        self.commands.send_set_mode(custom_mode)
 
     def reclaim(self) -> None:
         """Claim the wanted mode and arming again (after a hand-over)."""

@@ -290,14 +290,14 @@ def test_unreachable_message_names_the_url():
 def test_commands_encode_per_mavlink():
     from onboard.control.output import RcOverrideCommand, VelocityCommand
     client, conn, wall, events = make()
-    client.send_command(RcOverrideCommand(0.5, 0.25, 1, 3, 1700, 1600), 1234)
+    client.commands.send_command(RcOverrideCommand(0.5, 0.25, 1, 3, 1700, 1600), 1234)
     rc = conn.sent.pop()
     assert (rc.chan1_raw, rc.chan2_raw, rc.chan3_raw, rc.chan4_raw, rc.chan9_raw) == (1700, 65535, 1600, 65535, 0)
     assert (rc.target_system, rc.target_component) == (1, 1)
-    client.send_command(RcOverrideCommand(0, 0, 1, 3, 0, 0, released=True), 1234)
+    client.commands.send_command(RcOverrideCommand(0, 0, 1, 3, 0, 0, released=True), 1234)
     rel = conn.sent.pop()
     assert (rel.chan1_raw, rel.chan3_raw) == (0, 0)
-    client.send_command(VelocityCommand(1.0, -0.5), 1234)
+    client.commands.send_command(VelocityCommand(1.0, -0.5), 1234)
     sp = conn.sent.pop()
     assert sp.type_mask == 0x0DE7 and sp.coordinate_frame == mavlink2.MAV_FRAME_LOCAL_NED
     assert (sp.vx, sp.vy, sp.time_boot_ms) == (1.0, -0.5, 1234)

@@ -50,6 +50,10 @@ class SpareSwitch:
         self._emit = emit
         self._comms = comms
         self._row_cache: dict[frozenset[int], dict[int, AgentGains] | None] = {}
+        # _candidate_rows for the latest (bays out, two suspects): the same every tick
+        # until one of them changes
+        self._candidates_key: tuple[frozenset[int], tuple[int, ...]] | None = None
+        self._candidates: list[dict[int, AgentGains]] = []
         self._use(design)
 
     def _use(self, design: GainDesign) -> None:
@@ -66,8 +70,13 @@ class SpareSwitch:
     def _candidate_rows(self) -> list[dict[int, AgentGains]]:
         """The designs another bay may be running: every set of bays out that this
         boat's own set and the two bays it suspects most can make (what it runs now
-        first)."""
-        pool = sorted(self.out | set(self.watch.suspects()[:2]))
+        first). Worked out again only when the set out or the suspects change (what
+        it runs now changes only with the set out)."""
+        suspects = tuple(self.watch.suspects()[:2])
+        key = (self.out, suspects)
+        if key == self._candidates_key:
+            return self._candidates
+        pool = sorted(self.out | set(suspects))
         sets = [frozenset(c) for n in range(min(len(pool), self.full.shape.plan_disabled) + 1)
                 for c in combinations(pool, n)]
         found = [self.rows]
@@ -75,6 +84,7 @@ class SpareSwitch:
             rows = self._rows_for(out)
             if rows is not None and out != self.out:
                 found.append(rows)
+        self._candidates_key, self._candidates = key, found
         return found
 
     def update(self, now_s: float, seen: dict, heading_rad: float, speed_mps: float,

@@ -119,3 +119,27 @@ def test_a_notice_over_the_bus_switches_a_boat_that_never_saw_it(design):
     finally:
         sender.close()
         hearer.close()
+
+
+def test_the_candidate_designs_are_worked_out_again_only_when_the_bays_out_or_the_suspects_change(design):
+    _, emit = _events()
+    switch = SpareSwitch(design, 2, CFG, PARAMS, emit, lambda: None)
+    start_s = CFG.calm_after_s + 1.0
+    keys, reused = [], 0
+    for k in range(int(start_s * 10) + 180):
+        t = k / 10
+        moved = {3: complex(0.1 * (t - start_s), 0)} if t >= start_s else None
+        before = switch._candidates
+        _tick(switch, design, 2, t, moved)
+        cached = switch._candidate_rows()
+        key = switch._candidates_key
+        if keys and key == keys[-1]:
+            assert cached is before or before == []          # the same list, not built again
+            reused += 1
+        keys.append(key)
+        switch._candidates_key = None                          # what a fresh computation gives
+        assert switch._candidate_rows() == cached
+    changes = [key for prev, key in zip(keys, keys[1:]) if key != prev]
+    assert any(suspects for _, suspects in changes)             # bay 3 came under suspicion
+    assert any(out for out, _ in changes)                       # and was declared
+    assert reused > 0.9 * len(keys)

@@ -12,6 +12,8 @@ from typing import Any
 import yaml
 
 from hil_sim.faults import Fault
+from hil_sim.metrics_gust import DEFAULT_BACK_WITHIN_M, gust_line_figures
+from hil_sim.metrics_line import line_scoring
 from hil_sim.scenario import BoatSpec, Scenario
 
 # what the autopilot is in while the boat process drives it, per output mode
@@ -165,8 +167,6 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
             figures.append(link_drop_figures(fault, samples, spec, _output_mode(spec, out_dir),
                                              scenario.control_period_s))
         elif fault.kind == "gust" and scenario.metrics.get("kind", "line") == "line":
-            from hil_sim.metrics import line_scoring
-            from hil_sim.metrics_gust import DEFAULT_BACK_WITHIN_M, gust_line_figures
             settle, margin = line_scoring(scenario)
             figures.append(gust_line_figures(
                 fault, samples, spec.boat_config["mission"]["waypoints_ned_m"], settle, margin,

@@ -215,8 +215,8 @@ def write_plots(scenario: Scenario, out_dir: Path) -> list[Path]:
     if scenario.metrics.get("kind") == "formation":
         paths += [plot_formation_errors(scenario, out_dir), plot_formation_snapshots(scenario, out_dir)]
     if scenario.metrics.get("kind", "line") == "line":
-        from hil_sim.metrics import DEFAULT_SETTLE_ALONG_TRACK_M
-        settle = float(scenario.metrics.get("settle_along_track_m", DEFAULT_SETTLE_ALONG_TRACK_M))
+        from hil_sim.metrics_line import line_scoring
+        settle, _ = line_scoring(scenario)
         paths.append(plot_cross_track(scenario, out_dir, settle))
     return paths
 

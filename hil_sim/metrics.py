@@ -7,9 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from hil_sim.metrics_faults import fault_figures
+from hil_sim.metrics_faults import _output_mode, fault_figures
 from hil_sim.metrics_line import cross_track_figures, line_scoring
 from hil_sim.run_log import read_run_log
 from hil_sim.scenario import Scenario
@@ -123,12 +121,7 @@ def obstacle_figures(obstacles, positions, hull_radius_m: float) -> dict[str, An
 
 def _output_modes(scenario: Scenario, out_dir: Path) -> list[str]:
     """What the boats ran: their config files in the run folder, else the scenario."""
-    modes = set()
-    for spec in scenario.boats:
-        config_path = out_dir / f"boat-{spec.boat_id}.yaml"
-        config = yaml.safe_load(config_path.read_text()) if config_path.exists() else spec.boat_config
-        modes.add(str(config.get("output_mode", "steer_throttle")))
-    return sorted(modes)
+    return sorted({_output_mode(spec, out_dir) for spec in scenario.boats})
 
 
 def compute_metrics(scenario: Scenario, out_dir: Path, completed: bool = True) -> dict[str, Any]:

@@ -30,6 +30,10 @@ def _boat_params(spec: BoatSpec):
 
 
 def _output_mode(spec: BoatSpec, out_dir: Path) -> str:
+    """What the boat ran: its config file in the run folder, else the scenario's.
+    The file is the one the launcher wrote there (hil_sim/swarm.py, yaml.safe_dump
+    of a mapping), not a person's: it cannot hold a key twice, so it is read
+    plainly, not through config_reader's checks."""
     path = out_dir / f"boat-{spec.boat_id}.yaml"
     config = yaml.safe_load(path.read_text()) if path.exists() else spec.boat_config
     return str((config or {}).get("output_mode", "steer_throttle"))

@@ -140,12 +140,11 @@ def first_bad_group(spec: CampaignSpec, tasks: list[RunTask], out_dir: Path) -> 
     from hil_sim.campaign.run_task import check_scenario
     from hil_sim.scenario import ScenarioError
 
-    import yaml
     for group in spec.groups:
         task = next(t for t in tasks if t.group == group.name)
         try:
             check_scenario(task, out_dir)
-        except (ScenarioError, OSError, yaml.YAMLError) as exc:
+        except (ScenarioError, OSError) as exc:
             return f"group {group.name}: {exc}".splitlines()[0]
     return None
 

@@ -25,20 +25,23 @@ from hil_sim.campaign.ports import lease_port_block
 from hil_sim.campaign.results import judge, scalar_metrics
 from hil_sim.campaign.spec import RunTask
 from hil_sim.scenario import ScenarioError, deep_merge, load_scenario, resolve_scenario_path
+from onboard.config_reader import read_yaml_document
 
 LAUNCHER_LOG = "launcher.out"
 SCENARIO_FILE = "scenario.yaml"
 
 
 def merged_scenario(task: RunTask) -> dict[str, Any]:
-    """The scenario file's content with the group's overrides merged over it."""
+    """The scenario file's content with the group's overrides merged over it (read
+    as load_scenario reads it, so a key given twice is refused here too: merged and
+    written out again, the second would be all that was left)."""
     source = resolve_scenario_path(task.scenario)
-    return deep_merge(yaml.safe_load(source.read_text()) or {}, task.overrides)
+    return deep_merge(read_yaml_document(source, "scenario YAML file", ScenarioError) or {}, task.overrides)
 
 
 def check_scenario(task: RunTask, scratch_dir: Path) -> None:
-    """Raise ScenarioError (or OSError, yaml.YAMLError) if the task's scenario,
-    with its overrides, would be refused. Relative paths resolve from the
+    """Raise ScenarioError (or OSError, writing the scratch file) if the task's
+    scenario, with its overrides, would be refused. Relative paths resolve from the
     current folder, as they will from the task's workdir."""
     if not task.overrides:
         load_scenario(task.scenario, seed=task.seed)
@@ -123,7 +126,7 @@ def execute_run(task: RunTask, port_base: int, campaign_dir: str) -> dict[str, A
     started = time.monotonic()
     try:
         scenario = scenario_for(task, run_dir)
-    except (OSError, yaml.YAMLError) as exc:
+    except (OSError, ScenarioError) as exc:
         return run_row(task, "failed", f"bad scenario: {exc}"[:300], {}, run_wall_s=0.0,
                        port_base=None, attempt=attempt)
     base, lock_fd = lease_port_block(port_base)

@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 import yaml
 
+from onboard.config_reader import read_yaml_document
 from onboard.perception.camera_model import CameraIntrinsics, CameraModelError
 
 # ROS distortion models that are OpenCV's Brown-Conrady coefficients in OpenCV's order.
@@ -153,12 +154,8 @@ def load_calibration(path: str | os.PathLike) -> CameraIntrinsics:
     if text.startswith("%YAML") or text.startswith("<?xml") or "!!opencv-matrix" in text \
             or path.suffix.lower() in (".xml", ".json"):
         return _read_filestorage(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise CalibrationError(f"{path}: not valid YAML ({problem})") from None
-    return _read_ros_yaml(path, data)
+    # the one YAML reader: a key given twice is refused with its line and column
+    return _read_ros_yaml(path, read_yaml_document(path, "calibration file", CalibrationError))
 
 
 def save_calibration(path: str | os.PathLike, intrinsics: CameraIntrinsics, *,

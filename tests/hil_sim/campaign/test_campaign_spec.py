@@ -144,3 +144,18 @@ def test_the_summary_tabulates_the_spares_figures_of_a_group_that_has_them(tmp_p
     row = next(line for line in text.splitlines() if line.startswith("| sp | 3/3"))
     assert row == "| sp | 3/3 | 2 | 1 | 2 (3) | 25.0 / 30.0 | 32.5 / 40.0 | 70.0 / 80.0 | -0.050 |"
     assert not any(line.startswith("| ln | 1/1 |") for line in text.splitlines())   # no spares figures
+
+
+def test_a_group_scenario_with_a_key_given_twice_is_refused_before_any_run(tmp_path):
+    # with overrides the scenario is merged and written again: read plainly, only
+    # the second duration_s would reach the run
+    from hil_sim.campaign.command import first_bad_group
+    scenario = tmp_path / "twice.yaml"
+    scenario.write_text((DATA.parent.parent / "hil_sim" / "scenarios" / "line.yaml").read_text()
+                        + "duration_s: 5\n")
+    line = scenario.read_text().count("\n")
+    path = write(tmp_path, f"groups:\n  - {{name: a, scenario: {scenario}, seeds: [1],\n"
+                           "      overrides: {environment: {wind_speed_mps: 2.0}}}\n")
+    spec = load_campaign(path)
+    message = first_bad_group(spec, spec.tasks(tmp_path), tmp_path)
+    assert message == f"group a: {scenario}: line {line}, column 1: not valid YAML (key 'duration_s' is given twice)"

@@ -121,6 +121,27 @@ def test_bad_files_are_one_line_errors(tmp_path, text, expected):
     assert expected in message and str(path) in message and "\n" not in message
 
 
+def test_a_key_given_twice_is_refused_with_its_line_and_column(tmp_path):
+    # plain YAML would keep the second camera_matrix silently; this one's focal
+    # lengths are a tenth of the first's
+    second = "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [53.6, 0.0, 342.3, 0.0, 53.6, 235.6, 0.0, 0.0, 1.0]\n"
+    path = tmp_path / "cal.yaml"
+    path.write_text(ROS_INFO + second)
+    with pytest.raises(CalibrationError) as info:
+        load_calibration(path)
+    line = ROS_INFO.count("\n") + 1
+    assert str(info.value) == f"{path}: line {line}, column 1: not valid YAML (key 'camera_matrix' is given twice)"
+
+
+def test_a_calibration_file_that_is_not_utf8_is_one_line(tmp_path):
+    path = tmp_path / "cal.yaml"
+    path.write_bytes(ROS_INFO.replace("narrow_stereo", "caméra").encode("latin-1"))
+    with pytest.raises(CalibrationError) as info:
+        load_calibration(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: not UTF-8 text") and "calibration file" in message and "\n" not in message
+
+
 def test_missing_and_folder(tmp_path):
     with pytest.raises(CalibrationError, match="no such calibration file"):
         load_calibration(tmp_path / "nothing.yaml")

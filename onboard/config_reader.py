@@ -23,6 +23,13 @@ suggestion, so a typo never falls back to a default. Checks that involve
 several fields live in the dataclass's ``__post_init__``: a `FieldError` there
 (or a ValueError whose message starts with a field name) becomes the one-line
 error at that field.
+
+Below the dataclasses, the files themselves: `read_text_file` (missing, a
+folder, unreadable, not UTF-8: one line), `parse_yaml_text` (the one YAML parser:
+a key given twice is refused with its line and column) and `read_yaml_document`
+(both, raising a loader's own error class). Every loader of the boat and of the
+simulator reads its file through them, so they sit with the reader they all
+import rather than in a module of their own; together it is about 400 lines.
 """
 from __future__ import annotations
 
@@ -397,14 +404,7 @@ def read_yaml_file(path: str | Path, what: str = "at least boat_id and mission")
     """A YAML file's document; ConfigError (one line) when it cannot be read or
     parsed, is not UTF-8 text, or is empty."""
     path = Path(path)
-    try:
-        text = read_text_file(path)
-    except FileTextError as exc:
-        raise ConfigError(str(exc)) from None
-    try:
-        data = parse_yaml_text(text, path)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
+    data = read_yaml_document(path, "YAML file", ConfigError)
     if data is None:
         raise ConfigError(f"{path}: file is empty (expected {what})")
     return data

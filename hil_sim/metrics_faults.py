@@ -12,6 +12,8 @@ from typing import Any
 import yaml
 
 from hil_sim.faults import Fault
+from hil_sim.metrics_gust import DEFAULT_BACK_WITHIN_M, gust_line_figures
+from hil_sim.metrics_line import line_scoring
 from hil_sim.scenario import BoatSpec, Scenario
 
 # what the autopilot is in while the boat process drives it, per output mode
@@ -28,6 +30,10 @@ def _boat_params(spec: BoatSpec):
 
 
 def _output_mode(spec: BoatSpec, out_dir: Path) -> str:
+    """What the boat ran: its config file in the run folder, else the scenario's.
+    The file is the one the launcher wrote there (hil_sim/swarm.py, yaml.safe_dump
+    of a mapping), not a person's: it cannot hold a key twice, so it is read
+    plainly, not through config_reader's checks."""
     path = out_dir / f"boat-{spec.boat_id}.yaml"
     config = yaml.safe_load(path.read_text()) if path.exists() else spec.boat_config
     return str((config or {}).get("output_mode", "steer_throttle"))
@@ -165,8 +171,6 @@ def fault_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Path
             figures.append(link_drop_figures(fault, samples, spec, _output_mode(spec, out_dir),
                                              scenario.control_period_s))
         elif fault.kind == "gust" and scenario.metrics.get("kind", "line") == "line":
-            from hil_sim.metrics import line_scoring
-            from hil_sim.metrics_gust import DEFAULT_BACK_WITHIN_M, gust_line_figures
             settle, margin = line_scoring(scenario)
             figures.append(gust_line_figures(
                 fault, samples, spec.boat_config["mission"]["waypoints_ned_m"], settle, margin,

@@ -7,15 +7,20 @@ records it uses at a tick never depend on how the two sockets' data happened to
 be scheduled. "Sent" means in the boat's socket, not only in ours: a camera
 frame is larger than what TCP puts in flight at once, and its tail would wait in
 this end's send queue while the boat ticked on the instant's telemetry without
-it. So a send waits until the kernel's send queue of every client is empty
-(every byte acknowledged, i.e. in the boat's receive buffer), up to `wait_s`."""
+it. So a send waits, up to `wait_s`, until the kernel has transmitted every
+byte of every client's send queue. On loopback a transmitted segment is in the
+peer's receive queue before the datagrams sent after it (the same in-order
+delivery the MAVLink side relies on). It does not wait for the peer's
+acknowledgement: a boat never sends on this socket, so its kernel acknowledges
+only when the boat process runs and reads (or on the 40 ms delayed-ACK timer),
+and waiting for that put every boat's scheduling, one boat at a time, on the
+simulator's path."""
 from __future__ import annotations
 
 import fcntl
 import select
 import socket
 import struct
-import termios
 import time
 
 from onboard.perception.wire import encode_packet
@@ -30,12 +35,16 @@ MAX_BUFFERED_BYTES = 32 << 20
 _QUEUE_POLL_S = 0.0002
 
 
+# Linux's SIOCOUTQNSD (linux/sockios.h): bytes in the send queue not yet sent.
+_SIOCOUTQNSD = 0x894B
+
+
 def _unsent_bytes(sock: socket.socket) -> int:
-    """Bytes in the socket's send queue not yet acknowledged by the peer (Linux
-    SIOCOUTQ); 0 where the ioctl is not there: a send then waits only until the
-    kernel has taken its bytes, not until the peer has."""
+    """Bytes in the socket's send queue the kernel has not yet transmitted
+    (SIOCOUTQNSD); 0 where the ioctl is not there: a send then waits only until
+    the kernel has taken its bytes."""
     try:
-        return struct.unpack("i", fcntl.ioctl(sock.fileno(), termios.TIOCOUTQ, b"\0\0\0\0"))[0]
+        return struct.unpack("i", fcntl.ioctl(sock.fileno(), _SIOCOUTQNSD, b"\0\0\0\0"))[0]
     except OSError:
         return 0
 
@@ -55,8 +64,9 @@ _PEER_CHECK_S = 0.1
 
 
 def _wait_until_taken(sock: socket.socket, deadline: float) -> bool:
-    """Wait until the peer has every byte sent so far (False at the deadline, or
-    as soon as the peer is gone: its bytes will never be taken)."""
+    """Wait until every byte queued so far has been transmitted to the peer
+    (False at the deadline, or as soon as the peer is gone: its bytes will never
+    be taken)."""
     next_check = time.monotonic() + _PEER_CHECK_S
     while _unsent_bytes(sock) > 0:
         now = time.monotonic()

@@ -7,8 +7,9 @@ records it uses at a tick never depend on how the two sockets' data happened to
 be scheduled. "Sent" means in the boat's socket, not only in ours: a camera
 frame is larger than what TCP puts in flight at once, and its tail would wait in
 this end's send queue while the boat ticked on the instant's telemetry without
-it. So a send waits, up to `wait_s`, until the kernel has transmitted every
-byte of every client's send queue. On loopback a transmitted segment is in the
+it (and the kernel may hold even a small packet back for a moment to coalesce
+it with the next). So a send waits, up to `wait_s`, until the kernel has
+transmitted every byte of every client's send queue. On loopback a transmitted segment is in the
 peer's receive queue before the datagrams sent after it (the same in-order
 delivery the MAVLink side relies on). It does not wait for the peer's
 acknowledgement: a boat never sends on this socket, so its kernel acknowledges

@@ -9,9 +9,9 @@ frame is larger than what TCP puts in flight at once, and its tail would wait in
 this end's send queue while the boat ticked on the instant's telemetry without
 it (and the kernel may hold even a small packet back for a moment to coalesce
 it with the next). So a send waits, up to `wait_s`, until the kernel has
-transmitted every byte of every client's send queue. On loopback a transmitted segment is in the
-peer's receive queue before the datagrams sent after it (the same in-order
-delivery the MAVLink side relies on). It does not wait for the peer's
+transmitted every byte of every client's send queue. On loopback a
+transmitted segment is in the peer's receive queue before the datagrams sent
+after it (the same in-order delivery the MAVLink side relies on). It does not wait for the peer's
 acknowledgement: a boat never sends on this socket, so its kernel acknowledges
 only when the boat process runs and reads (or on the 40 ms delayed-ACK timer),
 and waiting for that put every boat's scheduling, one boat at a time, on the

@@ -8,9 +8,10 @@ may be running: `_candidate_rows`) to its own `DisabledWatch`
 bus allowed it also tells the fleet what it declared and takes what the fleet
 declared (onboard/comms `notify_unit_disabled`, `disabled_units`). When the set of
 bays out changes, it picks the gain set the plan holds for it (`GainDesign.with_out`)
-and the guidance switches to it. A disabled hull still in view is handed to the law
-as an obstacle (its nearest edge, a circle of `hull_radius_m`), so the live boats
-keep clear of it and it drifts out of the formation. Only I/O-free bookkeeping
+and the guidance switches to it. A disabled hull still in view, and any bay seen
+closer than a hull is to be kept off, is handed to the law as an obstacle (its
+nearest edge, a circle of `hull_radius_m`), so the live boats keep clear of it and
+a disabled one drifts out of the formation. Only I/O-free bookkeeping
 here; the host gives the events and the bus.
 """
 from __future__ import annotations
@@ -121,18 +122,23 @@ class SpareSwitch:
         return design
 
     def hull_edges(self, seen: dict, hazard_clearance_m: float) -> tuple[HullEdge, ...]:
-        """The disabled hulls in view as obstacles (ids below 0, off the obstacles' ids).
-        The law keeps hazard_clearance_m from an obstacle's edge; a hull is to be kept
+        """The hulls to keep off, as obstacles (ids below 0, off the obstacles' ids):
+        every disabled hull in view, and every other bay seen nearer than hull_radius_m
+        + hull_clearance_m. A hull that does not get out of the way is an obstacle
+        whether or not this boat has declared it yet (a bay that has just stopped
+        coasts on, and the collision cones and separation push count on the other
+        boat backing off too); a live bay that close is kept off by its own law as
+        well, and none comes that close in a formed raft. The law keeps
+        hazard_clearance_m from an obstacle's edge; a hull is to be kept
         hull_clearance_m off, so its edge is put the difference further out (or in)."""
         edges = []
-        shift = self.cfg.hull_radius_m + self.cfg.hull_clearance_m - hazard_clearance_m
-        for bay in sorted(self.out):
-            record = seen.get(bay)
-            if record is None:
-                continue
+        keep_m = self.cfg.hull_radius_m + self.cfg.hull_clearance_m
+        shift = keep_m - hazard_clearance_m
+        for bay in sorted(seen):
+            record = seen[bay]
             x, y = record.x_fwd_m, record.y_stbd_m
             d = math.hypot(x, y)
-            if not d > 0.0:
+            if not d > 0.0 or (bay not in self.out and not d < keep_m):
                 continue
             k = (d - shift) / d
             edges.append(HullEdge(-bay, x * k, y * k, d < self.cfg.hull_radius_m))

@@ -70,6 +70,8 @@ class DisabledConfig:
     answer_speed_mps: float = setting(0.15, gt=0)    # the law asking it for less: nothing to answer
     judged_coverage: float = setting(0.7, gt=0, le=1)   # the share of its row's weight seen to judge its ask
     calm_after_s: float = setting(5.0, ge=0)         # nothing to answer this long: watched from then on
+    place_agree_m: float = setting(0.4, gt=0)        # the bays seen fit the shape this well: a view of places
+    off_place_m: float = setting(1.0, gt=0)          # this far off its place in that view: not where it should be
     declare_after_s: float = setting(12.0, gt=0)     # not under power this long: disabled
     unseen_after_s: float = setting(60.0, gt=0)      # a neighbour not seen this long: disabled
     settle_s: float = setting(20.0, ge=0)            # after a change of the bays out, no new counting this long
@@ -78,6 +80,9 @@ class DisabledConfig:
     hull_clearance_m: float = setting(1.5, gt=0)     # ... kept this far off (hull to centre)
 
     def __post_init__(self):
+        if not self.off_place_m > self.place_agree_m:
+            raise FieldError("off_place_m", f"expected a number > place_agree_m "
+                             f"({self.place_agree_m:g}), got {self.off_place_m:g}")
         if not self.recover_speed_mps >= self.power_speed_mps:
             raise FieldError("recover_speed_mps", f"expected a number >= power_speed_mps "
                              f"({self.power_speed_mps:g}), got {self.recover_speed_mps:g}")
@@ -88,13 +93,14 @@ class DisabledConfig:
 
 
 def under_own_power(speed_through_water_mps: float | None, asked_speed_mps: float | None,
-                    cfg: DisabledConfig) -> bool | None:
+                    cfg: DisabledConfig, off_place_m: float | None = None) -> bool | None:
     """The module's definition, on one sample: None when it cannot be told this tick
-    (not moving through the water, and what the law asks of it not known)."""
+    (not moving through the water, what the law asks of it not known, and not seen
+    off its place among bays that fit the shape: `off_place_m`)."""
     if speed_through_water_mps is not None and speed_through_water_mps >= cfg.power_speed_mps:
         return True
     if asked_speed_mps is None:
-        return None
+        return False if off_place_m is not None and off_place_m >= cfg.off_place_m else None
     return asked_speed_mps < cfg.answer_speed_mps
 
 
@@ -155,6 +161,36 @@ def least_asked_speeds_mps(row_sets: Iterable[Mapping[int, AgentGains]], seen: M
     return out
 
 
+def off_place_m(places: Mapping[int, complex], seen: Mapping[int, complex],
+                agree_m: float) -> dict[int, float]:
+    """How far each bay seen is from its place in the shape as the others seen place it.
+
+    places: bay -> its place in the shape plane (m); seen: bay -> where it is seen
+    (shape-plane orientation of this boat's body frame, m; this boat among them at its
+    own position). For each bay seen with at least three others: the shape is laid on
+    the others by the rigid motion (turn and shift, least squares) that fits them best,
+    and the bay's distance from its place in that fit is its entry, where the others
+    fit within agree_m rms (else they say nothing about it). A bay that stopped in
+    its place while the others moved on, or that drifts while they hold theirs, is
+    off its place though none of its own row is in view."""
+    both = [j for j in seen if j in places]
+    out: dict[int, float] = {}
+    if len(both) < 4:
+        return out
+    for j in both:
+        rest = [k for k in both if k != j]
+        cp = sum(places[k] for k in rest) / len(rest)
+        cs = sum(seen[k] for k in rest) / len(rest)
+        num = sum((places[k] - cp).conjugate() * (seen[k] - cs) for k in rest)
+        if abs(num) == 0.0:
+            continue
+        rot = num / abs(num)
+        rms = math.sqrt(sum(abs(seen[k] - cs - rot * (places[k] - cp)) ** 2 for k in rest) / len(rest))
+        if rms <= agree_m:
+            out[j] = abs(seen[j] - cs - rot * (places[j] - cp))
+    return out
+
+
 @dataclass
 class _Bay:
     track: deque = field(default_factory=deque)     # (t_s, position through the water, compass frame)
@@ -203,7 +239,8 @@ class DisabledWatch:
     def update(self, now_s: float, seen_compass: Mapping[int, complex], heading_rad: float,
                speed_mps: float, asked: Mapping[int, float | None],
                watched: Iterable[int], neighbours: Iterable[int],
-               asked_any: Mapping[int, float | None] | None = None) -> list[tuple[str, int, str]]:
+               asked_any: Mapping[int, float | None] | None = None,
+               off_place: Mapping[int, float] | None = None) -> list[tuple[str, int, str]]:
         """One tick. seen_compass: bay -> its position from this boat, compass frame
         (north' + i east', metres); heading_rad, speed_mps: this boat's compass
         heading and speed through the water along the bow; asked: bay -> the speed
@@ -211,8 +248,11 @@ class DisabledWatch:
         formation; neighbours: this boat's neighbours in the design now; asked_any:
         the ask on whatever part of the row is seen (coverage 0; default: asked),
         which is what makes a bay watched: a boat that sees a calm formation around
-        a bay from one side cannot judge it, but may watch it. Returns the changes:
-        ("disabled" | "back", bay, why)."""
+        a bay from one side cannot judge it, but may watch it; off_place: bay -> how
+        far it is off its place among the others seen (`off_place_m`; None: not
+        used). With it a bay is calm only while in its place there, and one off its
+        place by cfg.off_place_m, not moving through the water, counts where its ask
+        is not known. Returns the changes: ("disabled" | "back", bay, why)."""
         cfg = self.cfg
         if self._own_s is not None:
             dt = now_s - self._own_s
@@ -233,10 +273,12 @@ class DisabledWatch:
                     state.track.popleft()
                 speed = self.speed_through_water_mps(bay)
                 asked_mps = asked.get(bay)
-                powered = under_own_power(speed, asked_mps, cfg)
+                off_m = None if off_place is None else off_place.get(bay)
+                powered = under_own_power(speed, asked_mps, cfg, off_m)
                 calm_mps = asked_mps if asked_any is None else asked_any.get(bay)
                 if calm_mps is not None:
-                    calm = calm_mps < cfg.answer_speed_mps
+                    calm = calm_mps < cfg.answer_speed_mps and (
+                        off_place is None or (off_m is not None and off_m < cfg.place_agree_m))
                     state.calm_s = state.calm_s + dt if calm else 0.0
                     state.armed = state.armed or (calm and state.calm_s >= cfg.calm_after_s)
                 state.unseen_s = 0.0

@@ -2,8 +2,9 @@
 the design it steers by for that (docs/formation.md, "Spares").
 
 Every tick it hands the boat's view (the bays seen, its heading and speed through
-the water, and what the law asks of each bay, the least over the designs that bay
-may be running: `_candidate_rows`) to its own `DisabledWatch`
+the water, what the law asks of each bay, the least over the designs that bay
+may be running: `_candidate_rows`, and how far each is off its place among the
+others seen, in the design it runs: `off_place_m`) to its own `DisabledWatch`
 (onboard/formation/disabled.py); with the RF
 bus allowed it also tells the fleet what it declared and takes what the fleet
 declared (onboard/comms `notify_unit_disabled`, `disabled_units`). When the set of
@@ -21,8 +22,8 @@ from typing import Any, Callable, NamedTuple
 
 from itertools import combinations
 
-from onboard.formation.disabled import DisabledConfig, DisabledWatch, least_asked_speeds_mps
-from onboard.formation.frames import body_to_compass
+from onboard.formation.disabled import DisabledConfig, DisabledWatch, least_asked_speeds_mps, off_place_m
+from onboard.formation.frames import body_to_compass, body_to_plane
 from onboard.formation.gain_design import GainDesign
 from onboard.formation.params import AgentGains, ControlParams, agent_gains
 from onboard.formation.spares import slot_holders
@@ -88,11 +89,15 @@ class SpareSwitch:
         view = {**seen, self.boat_id: _ORIGIN}
         asked = least_asked_speeds_mps(row_sets, view, self.params, scale, self.cfg.judged_coverage)
         asked_any = least_asked_speeds_mps(row_sets, view, self.params, scale, 0.0)
+        shape = self.current.shape
+        places = {b: scale * complex(z) for b, z in zip(shape.ids, shape.positions_m)}
+        plane = {j: body_to_plane(r.x_fwd_m, r.y_stbd_m) for j, r in view.items()}
+        off = off_place_m(places, plane, self.cfg.place_agree_m)
         row = self.rows.get(self.boat_id)
         comms = self._comms()
         for change, bay, why in self.watch.update(now_s, compass, heading_rad, speed_mps, asked,
                                                   self.full.shape.ids, () if row is None else row.gains,
-                                                  asked_any):
+                                                  asked_any, off):
             disabled = change == "disabled"
             self._emit("bay_disabled" if disabled else "bay_back",
                        f"bay {bay} {'disabled' if disabled else 'back in service'}: {why}",

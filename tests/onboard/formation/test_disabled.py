@@ -7,7 +7,7 @@ from onboard.config_reader import FieldError
 from types import SimpleNamespace
 
 from onboard.formation.disabled import (DisabledConfig, DisabledWatch, asked_speeds_mps, least_asked_speeds_mps,
-                                       row_coverage, under_own_power)
+                                       off_place_m, row_coverage, under_own_power)
 from onboard.formation.gain_design import design_gains
 from onboard.formation.params import ControlParams, agent_gains
 from onboard.formation.shapes import load_shape
@@ -205,3 +205,46 @@ def test_a_bay_seen_calm_from_one_side_is_watched_though_not_yet_judged():
         watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (2,), asked_any={2: 0.02})
     changes = _run(watch, CFG.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=2.0)
     assert [c[1:3] for c in changes] == [("disabled", 2)]
+
+
+def test_a_bay_off_its_place_is_told_by_the_others_fit_of_the_shape(raft):
+    """The shape laid on the others seen (turned and shifted as they are) puts each bay
+    at its place; one that drifted off it is that far off, whatever this boat's frame,
+    and the others say nothing while they do not fit the shape themselves."""
+    z = raft.shape.positions_m
+    places = {b: complex(z[k]) for k, b in enumerate(raft.shape.ids)}
+    turn = complex(math.cos(0.7), math.sin(0.7))
+    here = places[2]
+    seen = {b: turn * (p - here) for b, p in places.items() if b != 4}     # bay 4 not in view
+    assert set(off_place_m(places, seen, 0.4)) == {1, 2, 3, 5, 6}
+    assert max(off_place_m(places, seen, 0.4).values()) < 1e-9
+    drifted = {**seen, 3: seen[3] + turn * 1.5j}
+    off = off_place_m(places, drifted, 0.4)
+    assert off[3] == pytest.approx(1.5, rel=1e-9)
+    assert set(off) == {3}           # with bay 3 among them, the others do not fit within 0.4 m
+    assert off_place_m(places, {b: seen[b] for b in (1, 2, 3)}, 0.4) == {}   # three bays tell nothing
+
+
+def test_a_bay_off_its_place_counts_where_its_ask_is_not_known():
+    assert under_own_power(0.05, None, CFG, off_place_m=1.2) is False
+    assert under_own_power(0.05, None, CFG, off_place_m=0.3) is None
+    assert under_own_power(0.3, None, CFG, off_place_m=1.2)           # moving through the water tells alone
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(10):              # calm and in its place among the others: watched
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (), asked_any={2: 0.02},
+                     off_place={2: 0.1})
+    changes = []
+    for k in range(10, 10 + int(CFG.declare_after_s * 10) + 5):
+        changes += watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (),
+                                asked_any={2: 0.02}, off_place={2: 1.5})
+    assert [c[:2] for c in changes] == [("disabled", 2)]
+
+
+def test_a_bay_is_watched_only_while_in_its_place_among_the_others_seen():
+    """Calm is not enough while the bays seen do not fit the shape (a raft still
+    gathering): the bay must be seen in its place among them."""
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(50):
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: 1.0}, [1, 2], (2,), asked_any={2: 0.02},
+                     off_place={})
+    assert _run(watch, CFG.declare_after_s + 2, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=5.0) == []

@@ -1,5 +1,5 @@
 # The spares scenario's acceptance sweep (docs/formation.md "Spares"): eight bays for the
-# 2x3 raft, bays 3 and 6 disabled at 60 s and 90 s; every run must complete the raft
+# 2x3 raft, bays 3 and 6 disabled at 120 s and 150 s; every run must complete the raft
 # with the spares and hold e_f < 0.1 m on the six places for 20 s with no hull touching
 # another (the disabled ones included), once with each boat on its own and once with
 # the 'disabled' notices on the loopback RF bus. Rows carry declare_s_max (a bay's

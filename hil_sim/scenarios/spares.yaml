@@ -1,14 +1,15 @@
 # Eight bays for the six places of the 2x3 raft (raft-2x3's world): the raft forms with
 # the two spares at their reserve places beside it (shape raft-2x3-spares); bay 3 (a
-# corner beside spare 7) is disabled at 60 s and bay 6 (the corner beside spare 8) at
-# 90 s. Each boat tells on its own that they no longer move under their own power, the
+# corner beside spare 7) is disabled at 120 s and bay 6 (the corner beside spare 8) at
+# 150 s, after the raft has formed on most seeds (a bay that stops while the raft still
+# gathers is another test: docs/formation.md "Spares"). Each boat tells on its own that they no longer move under their own power, the
 # spares 7 and 8 take places 3 and 6, and the disabled hulls drift clear with wind and current while the
 # live boats keep off them. e_f is measured on the six places, filled by the bays in
 # them. With --rf the boats also tell each other over the bus.
 name: spares
 description: Eight bays for the 2x3 raft; two are disabled mid-run, the spares take their places and the disabled hulls drift clear.
 seed: 1
-duration_s: 400
+duration_s: 460
 physics_rate_hz: 50
 control_period_s: 0.1
 environment:
@@ -29,8 +30,8 @@ fleet:
 sensing:
   fidelity: sensor
 faults:
-  - {kind: disable, boat: 3, start_s: 60.0}
-  - {kind: disable, boat: 6, start_s: 90.0}
+  - {kind: disable, boat: 3, start_s: 120.0}
+  - {kind: disable, boat: 6, start_s: 150.0}
 boat_config:
   output_mode: steer_throttle
   # The formation tick runs at 10 Hz on ATTITUDE alone (no GPS): streams at 10 Hz

@@ -31,10 +31,10 @@ def test_with_rf_the_spares_complete_the_raft_with_two_of_eight_bays_disabled(tm
 
 @pytest.mark.slow
 def test_without_rf_the_neighbours_of_a_disabled_bay_declare_it_on_their_own(tmp_path):
-    # to 100 s: the first disabled bay declared by the boats beside it, each on its own
-    metrics = run_swarm("spares", tmp_path, 21250, "--no-plots", "--duration", "100", timeout_s=1100)
+    # to 160 s: the first disabled bay declared by the boats beside it, each on its own
+    metrics = run_swarm("spares", tmp_path, 21250, "--no-plots", "--duration", "160", timeout_s=1100)
     _stopped_as_the_fault_says(metrics)
     first = metrics["disabled"][0]
-    assert first["declared_by"] >= 2 and 60 < first["declared_first_s"] < 90
+    assert first["declared_by"] >= 2 and 120 < first["declared_first_s"] < 150
     # without the bus the run is a function of its seed: no records are left for a stopped boat
     assert metrics["lockstep_timeouts"] == 0 and metrics["unconfirmed_sends"] == 0

@@ -96,8 +96,12 @@ def under_own_power(speed_through_water_mps: float | None, asked_speed_mps: floa
                     cfg: DisabledConfig, off_place_m: float | None = None) -> bool | None:
     """The module's definition, on one sample: None when it cannot be told this tick
     (not moving through the water, what the law asks of it not known, and not seen
-    off its place among bays that fit the shape: `off_place_m`)."""
+    off its place among bays that fit the shape: `off_place_m`). A bay seen in its
+    place among others that fit the shape (off_place_m below place_agree_m) answers
+    the formation whatever the law asks of it from a part of its row."""
     if speed_through_water_mps is not None and speed_through_water_mps >= cfg.power_speed_mps:
+        return True
+    if off_place_m is not None and off_place_m < cfg.place_agree_m:
         return True
     if asked_speed_mps is None:
         return False if off_place_m is not None and off_place_m >= cfg.off_place_m else None

@@ -227,7 +227,10 @@ def test_a_bay_off_its_place_is_told_by_the_others_fit_of_the_shape(raft):
 
 def test_a_bay_off_its_place_counts_where_its_ask_is_not_known():
     assert under_own_power(0.05, None, CFG, off_place_m=1.2) is False
-    assert under_own_power(0.05, None, CFG, off_place_m=0.3) is None
+    assert under_own_power(0.05, None, CFG, off_place_m=0.6) is None
+    # in its place among others that fit the shape: answering, whatever a partial row asks
+    assert under_own_power(0.05, 0.8, CFG, off_place_m=0.2)
+    assert not under_own_power(0.05, 0.8, CFG, off_place_m=0.6)
     assert under_own_power(0.3, None, CFG, off_place_m=1.2)           # moving through the water tells alone
     watch = DisabledWatch(CFG, own_id=1)
     for k in range(10):              # calm and in its place among the others: watched

@@ -66,8 +66,9 @@ def test_a_bay_that_stops_is_declared_and_the_spare_takes_its_place(design):
     assert new.shape.ids == (1, 2, 7, 4, 5, 6, 8)                 # spare 7 in place 3
     assert [e for e, _ in log] == ["bay_disabled", "spares_switched"]
     assert log[0][1]["bay"] == 3 and "not under its own power" in log[0][1]["reason"]
-    # asked to go back within a second or two of leaving, then the time
-    assert start_s + CFG.declare_after_s < t < start_s + 3.0 + CFG.declare_after_s
+    # counted once it is place_agree_m off its place among the others (4 s at 0.1 m/s), then the time
+    off_s = CFG.place_agree_m / 0.1
+    assert start_s + off_s + CFG.declare_after_s - 0.5 < t < start_s + off_s + 1.0 + CFG.declare_after_s
     # the hull in view is an obstacle kept hull_clearance_m off
     edges = switch.hull_edges(_records(design, 2, {3: 2.0}), hazard_clearance_m=3.0)
     assert [e.obstacle_id for e in edges] == [-3]

@@ -165,6 +165,19 @@ def least_asked_speeds_mps(row_sets: Iterable[Mapping[int, AgentGains]], seen: M
     return out
 
 
+def _rigid_fit(places: Mapping[int, complex], seen: Mapping[int, complex],
+               bays: list[int]) -> tuple[complex, complex, complex, dict[int, float]] | None:
+    """The turn and shift that best lay the bays' places on where they are seen (least
+    squares): (turn, places' centroid, seen centroid, residual per bay), or None."""
+    cp = sum(places[k] for k in bays) / len(bays)
+    cs = sum(seen[k] for k in bays) / len(bays)
+    num = sum((places[k] - cp).conjugate() * (seen[k] - cs) for k in bays)
+    if abs(num) == 0.0:
+        return None
+    rot = num / abs(num)
+    return rot, cp, cs, {k: abs(seen[k] - cs - rot * (places[k] - cp)) for k in bays}
+
+
 def off_place_m(places: Mapping[int, complex], seen: Mapping[int, complex],
                 agree_m: float) -> dict[int, float]:
     """How far each bay seen is from its place in the shape as the others seen place it.
@@ -174,24 +187,26 @@ def off_place_m(places: Mapping[int, complex], seen: Mapping[int, complex],
     own position). For each bay seen with at least three others: the shape is laid on
     the others by the rigid motion (turn and shift, least squares) that fits them best,
     and the bay's distance from its place in that fit is its entry, where the others
-    fit within agree_m rms (else they say nothing about it). A bay that stopped in
-    its place while the others moved on, or that drifts while they hold theirs, is
-    off its place though none of its own row is in view."""
+    fit within agree_m rms; where they do not, the one of them farthest off is left
+    out too (a hull and the spare coming to its place are two bays off at once),
+    if four remain; else the others say nothing about it. A bay that stopped in its
+    place while the others moved on, or that drifts while they hold theirs, is off
+    its place though none of its own row is in view."""
     both = [j for j in seen if j in places]
     out: dict[int, float] = {}
     if len(both) < 4:
         return out
     for j in both:
         rest = [k for k in both if k != j]
-        cp = sum(places[k] for k in rest) / len(rest)
-        cs = sum(seen[k] for k in rest) / len(rest)
-        num = sum((places[k] - cp).conjugate() * (seen[k] - cs) for k in rest)
-        if abs(num) == 0.0:
+        fit = _rigid_fit(places, seen, rest)
+        if fit is not None and math.sqrt(sum(r * r for r in fit[3].values()) / len(rest)) > agree_m:
+            worst = max(rest, key=lambda k: fit[3][k])
+            rest = [k for k in rest if k != worst]
+            fit = _rigid_fit(places, seen, rest) if len(rest) >= 4 else None
+        if fit is None or math.sqrt(sum(r * r for r in fit[3].values()) / len(rest)) > agree_m:
             continue
-        rot = num / abs(num)
-        rms = math.sqrt(sum(abs(seen[k] - cs - rot * (places[k] - cp)) ** 2 for k in rest) / len(rest))
-        if rms <= agree_m:
-            out[j] = abs(seen[j] - cs - rot * (places[j] - cp))
+        rot, cp, cs, _ = fit
+        out[j] = abs(seen[j] - cs - rot * (places[j] - cp))
     return out
 
 
@@ -254,9 +269,10 @@ class DisabledWatch:
         which is what makes a bay watched: a boat that sees a calm formation around
         a bay from one side cannot judge it, but may watch it; off_place: bay -> how
         far it is off its place among the others seen (`off_place_m`; None: not
-        used). With it a bay is calm only while in its place there, and one off its
+        used). With it a bay is calm only while in its place there, one off its
         place by cfg.off_place_m, not moving through the water, counts where its ask
-        is not known. Returns the changes: ("disabled" | "back", bay, why)."""
+        is not known, and one the others seen place nowhere (they do not fit the
+        shape) waits unless it moves through the water. Returns the changes: ("disabled" | "back", bay, why)."""
         cfg = self.cfg
         if self._own_s is not None:
             dt = now_s - self._own_s
@@ -279,6 +295,8 @@ class DisabledWatch:
                 asked_mps = asked.get(bay)
                 off_m = None if off_place is None else off_place.get(bay)
                 powered = under_own_power(speed, asked_mps, cfg, off_m)
+                if off_place is not None and off_m is None and not powered:
+                    powered = None       # the bays seen do not fit the shape: no view of places, it waits
                 calm_mps = asked_mps if asked_any is None else asked_any.get(bay)
                 if calm_mps is not None:
                     calm = calm_mps < cfg.answer_speed_mps and (

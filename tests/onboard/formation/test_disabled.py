@@ -218,10 +218,18 @@ def test_a_bay_off_its_place_is_told_by_the_others_fit_of_the_shape(raft):
     seen = {b: turn * (p - here) for b, p in places.items() if b != 4}     # bay 4 not in view
     assert set(off_place_m(places, seen, 0.4)) == {1, 2, 3, 5, 6}
     assert max(off_place_m(places, seen, 0.4).values()) < 1e-9
-    drifted = {**seen, 3: seen[3] + turn * 1.5j}
+    every = {b: turn * (p - here) for b, p in places.items()}            # all six in view
+    drifted = {**every, 3: every[3] + turn * 1.5j}
     off = off_place_m(places, drifted, 0.4)
     assert off[3] == pytest.approx(1.5, rel=1e-9)
-    assert set(off) == {3}           # with bay 3 among them, the others do not fit within 0.4 m
+    # the others in their places: bay 3, farthest off, is left out of their fits
+    assert set(off) == set(places) and max(v for k, v in off.items() if k != 3) < 1e-9
+    # two off at once (a hull and the spare coming to its place): each still told
+    two = {**drifted, 6: every[6] - turn * 1.2}
+    off = off_place_m(places, two, 0.4)
+    assert off[3] == pytest.approx(1.5, rel=1e-9) and off[6] == pytest.approx(1.2, rel=1e-9)
+    # one off among five seen: the fit of the three left is not trusted, nothing said of the rest
+    assert set(off_place_m(places, {**seen, 3: seen[3] + turn * 1.5j}, 0.4)) == {3}
     assert off_place_m(places, {b: seen[b] for b in (1, 2, 3)}, 0.4) == {}   # three bays tell nothing
 
 
@@ -241,6 +249,18 @@ def test_a_bay_off_its_place_counts_where_its_ask_is_not_known():
         changes += watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (),
                                 asked_any={2: 0.02}, off_place={2: 1.5})
     assert [c[:2] for c in changes] == [("disabled", 2)]
+
+
+def test_a_bay_the_others_seen_place_nowhere_waits():
+    """While the bays seen do not fit the shape (off_place has no entry for it) a bay
+    asked to move that does not neither counts nor breaks the time."""
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(10):
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: 0.02}, [1, 2], (), off_place={2: 0.1})
+    changes = []
+    for k in range(10, 10 + int(CFG.declare_after_s * 30)):
+        changes += watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: 1.0}, [1, 2], (), off_place={})
+    assert changes == [] and watch.suspects() == []
 
 
 def test_a_bay_is_watched_only_while_in_its_place_among_the_others_seen():

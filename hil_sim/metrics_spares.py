@@ -6,6 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from hil_sim.faults import disabled_bays
 from hil_sim.metrics_faults import _first_time, boat_events, failsafe_times_s, _output_mode, worst
 from hil_sim.scenario import Scenario
@@ -24,9 +26,11 @@ def spares_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Pat
     every bay some boat declared (a bay that was never disabled there is a false
     alarm); spares_used: the spares in places at the end (truth's bays out);
     refilled_s: from the last stop until e_f on the filled places held below the
-    tolerance (the convergence test's 1 s)."""
-    from hil_sim.metrics import formation_timeline
-    from onboard.formation.metrics import convergence_time_s
+    tolerance (the convergence test's 1 s); live_min_separation_m: the smallest hull
+    gap of a pair with a live boat in it (min_separation_m counts two disabled hulls
+    that drift into each other too, which no boat can keep apart)."""
+    from hil_sim.metrics import DEFAULT_HULL_RADIUS_M, formation_timeline
+    from onboard.formation.metrics import convergence_time_s, separations_m
     from onboard.formation.shapes import load_shape
     from onboard.formation.spares import slot_holders
 
@@ -70,7 +74,15 @@ def spares_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Pat
     holders = slot_holders(shape, out)
     spares_used = [{"spare": bay, "place": slot} for slot, bay in holders.items() if slot != bay]
     tolerance = float(scenario.metrics.get("tolerance_m", 0.1))
-    _, times, e_f, _, _ = formation_timeline(scenario, steps)
+    _, times, e_f, _, positions = formation_timeline(scenario, steps)
+    hull_radius = float(scenario.metrics.get("hull_radius_m", DEFAULT_HULL_RADIUS_M))
+    live_gap = None
+    for t, frame in zip(times, positions):
+        stopped = [k for k, b in enumerate(shape.ids) if b in out and out[b] <= t]
+        sep = separations_m(frame, hull_radius)
+        sep[np.ix_(stopped, stopped)] = np.inf
+        least = float(sep.min())
+        live_gap = least if live_gap is None else min(live_gap, least)
     last_s = max(out.values())
     after = [(t, e) for t, e in zip(times, e_f) if t >= last_s]
     e_t = convergence_time_s([t for t, _ in after], [e for _, e in after], tolerance,
@@ -86,4 +98,5 @@ def spares_figures(scenario: Scenario, steps: list[dict[str, Any]], out_dir: Pat
         "declare_s_max": _round(worst(declares)),
         "swap_s_max": worst(swaps),
         "refilled_s": _round(None if e_t is None else e_t - last_s),
+        "live_min_separation_m": None if live_gap is None else round(live_gap, 3),
     }

@@ -67,21 +67,25 @@ def spares_lines(spec: CampaignSpec, rows_by_group: dict[str, list[dict[str, Any
     lines = ["## Spares", "",
              "| group | runs | completed | completed, no false declaration | runs with a false declaration "
              "(bays declared falsely, in all) | time to declare s (median / max) | swap_s_max (median / max) "
-             "| refilled_s (median / max) | smallest hull gap m |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| refilled_s (median / max) | smallest hull gap m | smallest gap with a live boat m |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for group in groups:
         rows = rows_by_group[group.name]
         done = [r for r in rows if r.get("passed") and r.get("refilled_s") is not None]
         false = [r for r in rows if (r.get("false_alarm_count") or 0) > 0]
         gaps = _numbers(rows, "min_separation_m")
+        live_gaps = _numbers(rows, "live_min_separation_m")
         lines.append(
             f"| {group.name} | {len(rows)}/{len(group.seeds)} | {len(done)} "
             f"| {sum((r.get('false_alarm_count') or 0) == 0 for r in done)} "
             f"| {len(false)} ({sum(int(r.get('false_alarm_count') or 0) for r in rows)}) "
             f"| {_span(_numbers(rows, 'declare_s_max'))} | {_span(_numbers(rows, 'swap_s_max'))} "
-            f"| {_span(_numbers(rows, 'refilled_s'))} | {_fmt(min(gaps) if gaps else None, '.3f')} |")
+            f"| {_span(_numbers(rows, 'refilled_s'))} | {_fmt(min(gaps) if gaps else None, '.3f')} "
+            f"| {_fmt(min(live_gaps) if live_gaps else None, '.3f')} |")
     lines += ["", "Times from a bay's stop; the max over the run's two disabled bays "
-              "('-' where some bay was never declared, or never held out by every live boat).", ""]
+              "('-' where some bay was never declared, or never held out by every live boat). "
+              "The hull gap counts two disabled hulls drifting into each other; the live boat's gap "
+              "only pairs with a boat not (yet) disabled.", ""]
     return lines
 
 

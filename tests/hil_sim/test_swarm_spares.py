@@ -27,6 +27,7 @@ def test_with_rf_the_spares_complete_the_raft_with_two_of_eight_bays_disabled(tm
     assert metrics["spares_used"] == [{"spare": 7, "place": 3}, {"spare": 8, "place": 6}]
     assert metrics["declared"] == [3, 6] and metrics["false_alarm_count"] == 0
     assert metrics["refilled_s"] is not None
+    assert metrics["live_min_separation_m"] > 0                   # no live boat touched a hull
 
 
 @pytest.mark.slow

@@ -139,8 +139,9 @@ def test_the_summary_tabulates_the_spares_figures_of_a_group_that_has_them(tmp_p
             {"seed": 2, "status": "ok", "passed": True, "refilled_s": 80.0, "false_alarm_count": 1,
              "declare_s_max": 30.0, "swap_s_max": 40.0, "min_separation_m": 0.2},
             {"seed": 3, "status": "ok", "passed": False, "refilled_s": None, "false_alarm_count": 2,
-             "declare_s_max": None, "swap_s_max": None, "min_separation_m": -0.05}]
+             "declare_s_max": None, "swap_s_max": None, "min_separation_m": -0.05,
+             "live_min_separation_m": 0.4}]
     text = summary_text(spec, {"sp": rows, "ln": [{"seed": 1, "status": "ok", "passed": True}]}, [], [])
     row = next(line for line in text.splitlines() if line.startswith("| sp | 3/3"))
-    assert row == "| sp | 3/3 | 2 | 1 | 2 (3) | 25.0 / 30.0 | 32.5 / 40.0 | 70.0 / 80.0 | -0.050 |"
+    assert row == "| sp | 3/3 | 2 | 1 | 2 (3) | 25.0 / 30.0 | 32.5 / 40.0 | 70.0 / 80.0 | -0.050 | 0.400 |"
     assert not any(line.startswith("| ln | 1/1 |") for line in text.splitlines())   # no spares figures

@@ -93,18 +93,20 @@ class DisabledConfig:
 
 
 def under_own_power(speed_through_water_mps: float | None, asked_speed_mps: float | None,
-                    cfg: DisabledConfig, off_place_m: float | None = None) -> bool | None:
+                    cfg: DisabledConfig, off_place_m: float | None = None,
+                    off_alone: bool = True) -> bool | None:
     """The module's definition, on one sample: None when it cannot be told this tick
     (not moving through the water, what the law asks of it not known, and not seen
-    off its place among bays that fit the shape: `off_place_m`). A bay seen in its
-    place among others that fit the shape (off_place_m below place_agree_m) answers
-    the formation whatever the law asks of it from a part of its row."""
+    off its place among bays that fit the shape: `off_place_m`, and `off_alone`, no
+    other off with it). A bay seen in its place among others that fit the shape
+    (off_place_m below place_agree_m) answers the formation whatever the law asks of
+    it from a part of its row."""
     if speed_through_water_mps is not None and speed_through_water_mps >= cfg.power_speed_mps:
         return True
     if off_place_m is not None and off_place_m < cfg.place_agree_m:
         return True
     if asked_speed_mps is None:
-        return False if off_place_m is not None and off_place_m >= cfg.off_place_m else None
+        return False if off_alone and off_place_m is not None and off_place_m >= cfg.off_place_m else None
     return asked_speed_mps < cfg.answer_speed_mps
 
 
@@ -179,7 +181,7 @@ def _rigid_fit(places: Mapping[int, complex], seen: Mapping[int, complex],
 
 
 def off_place_m(places: Mapping[int, complex], seen: Mapping[int, complex],
-                agree_m: float) -> dict[int, float]:
+                agree_m: float, trim: bool = True) -> dict[int, float]:
     """How far each bay seen is from its place in the shape as the others seen place it.
 
     places: bay -> its place in the shape plane (m); seen: bay -> where it is seen
@@ -189,7 +191,7 @@ def off_place_m(places: Mapping[int, complex], seen: Mapping[int, complex],
     and the bay's distance from its place in that fit is its entry, where the others
     fit within agree_m rms; where they do not, the one of them farthest off is left
     out too (a hull and the spare coming to its place are two bays off at once),
-    if four remain; else the others say nothing about it. A bay that stopped in its
+    if four remain and `trim`; else the others say nothing about it. A bay that stopped in its
     place while the others moved on, or that drifts while they hold theirs, is off
     its place though none of its own row is in view."""
     both = [j for j in seen if j in places]
@@ -199,7 +201,7 @@ def off_place_m(places: Mapping[int, complex], seen: Mapping[int, complex],
     for j in both:
         rest = [k for k in both if k != j]
         fit = _rigid_fit(places, seen, rest)
-        if fit is not None and math.sqrt(sum(r * r for r in fit[3].values()) / len(rest)) > agree_m:
+        if trim and fit is not None and math.sqrt(sum(r * r for r in fit[3].values()) / len(rest)) > agree_m:
             worst = max(rest, key=lambda k: fit[3][k])
             rest = [k for k in rest if k != worst]
             fit = _rigid_fit(places, seen, rest) if len(rest) >= 4 else None
@@ -259,7 +261,8 @@ class DisabledWatch:
                speed_mps: float, asked: Mapping[int, float | None],
                watched: Iterable[int], neighbours: Iterable[int],
                asked_any: Mapping[int, float | None] | None = None,
-               off_place: Mapping[int, float] | None = None) -> list[tuple[str, int, str]]:
+               off_place: Mapping[int, float] | None = None,
+               off_alone: Mapping[int, float] | None = None) -> list[tuple[str, int, str]]:
         """One tick. seen_compass: bay -> its position from this boat, compass frame
         (north' + i east', metres); heading_rad, speed_mps: this boat's compass
         heading and speed through the water along the bow; asked: bay -> the speed
@@ -270,9 +273,12 @@ class DisabledWatch:
         a bay from one side cannot judge it, but may watch it; off_place: bay -> how
         far it is off its place among the others seen (`off_place_m`; None: not
         used). With it a bay is calm only while in its place there, one off its
-        place by cfg.off_place_m, not moving through the water, counts where its ask
-        is not known, and one the others seen place nowhere (they do not fit the
-        shape) waits unless it moves through the water. Returns the changes: ("disabled" | "back", bay, why)."""
+        place by cfg.off_place_m alone (off_alone: the others fitting without
+        leaving another out; default off_place), not moving through the water,
+        counts where its ask is not known, and one the others seen place nowhere
+        (they do not fit the shape) waits unless it moves through the water. Two
+        bays off at once may be a hull and a live bay that follows it: neither
+        counts for being off. Returns the changes: ("disabled" | "back", bay, why)."""
         cfg = self.cfg
         if self._own_s is not None:
             dt = now_s - self._own_s
@@ -294,7 +300,7 @@ class DisabledWatch:
                 speed = self.speed_through_water_mps(bay)
                 asked_mps = asked.get(bay)
                 off_m = None if off_place is None else off_place.get(bay)
-                powered = under_own_power(speed, asked_mps, cfg, off_m)
+                powered = under_own_power(speed, asked_mps, cfg, off_m, off_alone is None or bay in off_alone)
                 if off_place is not None and off_m is None and not powered:
                     powered = None       # the bays seen do not fit the shape: no view of places, it waits
                 calm_mps = asked_mps if asked_any is None else asked_any.get(bay)

@@ -93,11 +93,12 @@ class SpareSwitch:
         places = {b: scale * complex(z) for b, z in zip(shape.ids, shape.positions_m)}
         plane = {j: body_to_plane(r.x_fwd_m, r.y_stbd_m) for j, r in view.items()}
         off = off_place_m(places, plane, self.cfg.place_agree_m)
+        alone = off_place_m(places, plane, self.cfg.place_agree_m, trim=False)
         row = self.rows.get(self.boat_id)
         comms = self._comms()
         for change, bay, why in self.watch.update(now_s, compass, heading_rad, speed_mps, asked,
                                                   self.full.shape.ids, () if row is None else row.gains,
-                                                  asked_any, off):
+                                                  asked_any, off, alone):
             disabled = change == "disabled"
             self._emit("bay_disabled" if disabled else "bay_back",
                        f"bay {bay} {'disabled' if disabled else 'back in service'}: {why}",

@@ -228,6 +228,9 @@ def test_a_bay_off_its_place_is_told_by_the_others_fit_of_the_shape(raft):
     two = {**drifted, 6: every[6] - turn * 1.2}
     off = off_place_m(places, two, 0.4)
     assert off[3] == pytest.approx(1.5, rel=1e-9) and off[6] == pytest.approx(1.2, rel=1e-9)
+    # without the second pass, only a bay off its place alone is told
+    assert set(off_place_m(places, two, 0.4, trim=False)) == set()
+    assert off_place_m(places, drifted, 0.4, trim=False) == {3: pytest.approx(1.5, rel=1e-9)}
     # one off among five seen: the fit of the three left is not trusted, nothing said of the rest
     assert set(off_place_m(places, {**seen, 3: seen[3] + turn * 1.5j}, 0.4)) == {3}
     assert off_place_m(places, {b: seen[b] for b in (1, 2, 3)}, 0.4) == {}   # three bays tell nothing
@@ -239,6 +242,8 @@ def test_a_bay_off_its_place_counts_where_its_ask_is_not_known():
     # in its place among others that fit the shape: answering, whatever a partial row asks
     assert under_own_power(0.05, 0.8, CFG, off_place_m=0.2)
     assert not under_own_power(0.05, 0.8, CFG, off_place_m=0.6)
+    # off its place with another (a hull and a bay that follows it): not told by that
+    assert under_own_power(0.05, None, CFG, off_place_m=1.2, off_alone=False) is None
     assert under_own_power(0.3, None, CFG, off_place_m=1.2)           # moving through the water tells alone
     watch = DisabledWatch(CFG, own_id=1)
     for k in range(10):              # calm and in its place among the others: watched
@@ -249,6 +254,14 @@ def test_a_bay_off_its_place_counts_where_its_ask_is_not_known():
         changes += watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (),
                                 asked_any={2: 0.02}, off_place={2: 1.5})
     assert [c[:2] for c in changes] == [("disabled", 2)]
+    # off its place together with another bay (off_alone has no entry for it): not counted
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(10):
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (), asked_any={2: 0.02},
+                     off_place={2: 0.1})
+    for k in range(10, 10 + int(CFG.declare_after_s * 30)):
+        assert watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (), asked_any={2: 0.02},
+                            off_place={2: 1.5}, off_alone={}) == []
 
 
 def test_a_bay_the_others_seen_place_nowhere_waits():

@@ -241,6 +241,12 @@ class DisabledWatch:
                    if bay not in self.disabled and state.unpowered_s > 0.0]
         return [bay for _, bay in sorted(counted, key=lambda item: (-item[0], item[1]))]
 
+    def watched(self, bay: int) -> bool:
+        """Whether this boat has seen the bay calm in its place (calm_after_s): the
+        formation had formed around it."""
+        state = self._bays.get(bay)
+        return state is not None and state.armed
+
     def settle(self, now_s: float) -> None:
         """The set of bays out changed at now_s: nothing counts for settle_s."""
         self._settle_until_s = now_s + self.cfg.settle_s

@@ -130,11 +130,13 @@ class SpareSwitch:
     def hull_edges(self, seen: dict, hazard_clearance_m: float) -> tuple[HullEdge, ...]:
         """The hulls to keep off, as obstacles (ids below 0, off the obstacles' ids):
         every disabled hull in view, and every other bay seen nearer than hull_radius_m
-        + hull_clearance_m. A hull that does not get out of the way is an obstacle
-        whether or not this boat has declared it yet (a bay that has just stopped
-        coasts on, and the collision cones and separation push count on the other
-        boat backing off too); a live bay that close is kept off by its own law as
-        well, and none comes that close in a formed raft. The law keeps
+        + hull_clearance_m once the formation had formed around it (the watch's
+        `watched`). A hull that does not get out of the way is an obstacle whether
+        or not this boat has declared it yet (a bay that has just stopped coasts on,
+        and the collision cones and separation push count on the other boat backing
+        off too); a live bay that close is kept off by its own law as well, and none
+        comes that close in a formed raft. Not while the raft gathers: boats pass
+        each other closer than that then, and pushing them apart tangled the raft. The law keeps
         hazard_clearance_m from an obstacle's edge; a hull is to be kept
         hull_clearance_m off, so its edge is put the difference further out (or in)."""
         edges = []
@@ -144,7 +146,7 @@ class SpareSwitch:
             record = seen[bay]
             x, y = record.x_fwd_m, record.y_stbd_m
             d = math.hypot(x, y)
-            if not d > 0.0 or (bay not in self.out and not d < keep_m):
+            if not d > 0.0 or (bay not in self.out and not (d < keep_m and self.watch.watched(bay))):
                 continue
             k = (d - shift) / d
             edges.append(HullEdge(-bay, x * k, y * k, d < self.cfg.hull_radius_m))

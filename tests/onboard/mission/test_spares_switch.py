@@ -75,14 +75,18 @@ def test_a_bay_that_stops_is_declared_and_the_spare_takes_its_place(design):
 
 
 def test_a_bay_seen_close_is_kept_off_as_a_hull_declared_or_not(design):
-    """A bay that stops coasts on, and does not back off: any bay nearer than a hull is
-    kept off is an obstacle; a declared one at any range; the rest are left to the law."""
+    """A bay that stops coasts on, and does not back off: once the raft has formed, any
+    bay nearer than a hull is kept off is an obstacle; a declared one at any range;
+    the rest (and everything while the raft gathers) are left to the law."""
     switch = SpareSwitch(design, 2, CFG, PARAMS, *_events()[1:], lambda: None)
     keep_m = CFG.hull_radius_m + CFG.hull_clearance_m
     seen = _records(design, 2)                                   # everyone at the spacing, 3 m
+    close = {**seen, 3: NeighbourRecord(3, x_fwd_m=0.0, y_stbd_m=keep_m - 0.3, cov_m2=None, capture_ms=0)}
+    assert switch.hull_edges(close, hazard_clearance_m=3.0) == ()     # the raft not formed yet: the law's own
+    for k in range(int(CFG.calm_after_s * 10) + 5):                  # the raft formed around every bay
+        switch.update(k / 10, seen, 0.0, 0.0)
     assert switch.hull_edges(seen, hazard_clearance_m=3.0) == ()
-    seen[3] = NeighbourRecord(3, x_fwd_m=0.0, y_stbd_m=keep_m - 0.3, cov_m2=None, capture_ms=0)
-    edges = switch.hull_edges(seen, hazard_clearance_m=3.0)
+    edges = switch.hull_edges(close, hazard_clearance_m=3.0)
     assert [e.obstacle_id for e in edges] == [-3]
     # its edge put so that the obstacles' clearance keeps this boat keep_m off its centre
     assert edges[0].y_stbd_m == pytest.approx(keep_m - 0.3 + 3.0 - keep_m) and not edges[0].inside

@@ -2,15 +2,17 @@
 the design it steers by for that (docs/formation.md, "Spares").
 
 Every tick it hands the boat's view (the bays seen, its heading and speed through
-the water, and what the law asks of each bay, the least over the designs that bay
-may be running: `_candidate_rows`) to its own `DisabledWatch`
+the water, what the law asks of each bay, the least over the designs that bay
+may be running: `_candidate_rows`, and how far each is off its place among the
+others seen, in the design it runs: `off_place_m`) to its own `DisabledWatch`
 (onboard/formation/disabled.py); with the RF
 bus allowed it also tells the fleet what it declared and takes what the fleet
 declared (onboard/comms `notify_unit_disabled`, `disabled_units`). When the set of
 bays out changes, it picks the gain set the plan holds for it (`GainDesign.with_out`)
-and the guidance switches to it. A disabled hull still in view is handed to the law
-as an obstacle (its nearest edge, a circle of `hull_radius_m`), so the live boats
-keep clear of it and it drifts out of the formation. Only I/O-free bookkeeping
+and the guidance switches to it. A disabled hull still in view, and any bay seen
+closer than a hull is to be kept off, is handed to the law as an obstacle (its
+nearest edge, a circle of `hull_radius_m`), so the live boats keep clear of it and
+a disabled one drifts out of the formation. Only I/O-free bookkeeping
 here; the host gives the events and the bus.
 """
 from __future__ import annotations
@@ -20,8 +22,8 @@ from typing import Any, Callable, NamedTuple
 
 from itertools import combinations
 
-from onboard.formation.disabled import DisabledConfig, DisabledWatch, least_asked_speeds_mps
-from onboard.formation.frames import body_to_compass
+from onboard.formation.disabled import DisabledConfig, DisabledWatch, least_asked_speeds_mps, off_place_m
+from onboard.formation.frames import body_to_compass, body_to_plane
 from onboard.formation.gain_design import GainDesign
 from onboard.formation.params import AgentGains, ControlParams, agent_gains
 from onboard.formation.spares import slot_holders
@@ -97,11 +99,16 @@ class SpareSwitch:
         view = {**seen, self.boat_id: _ORIGIN}
         asked = least_asked_speeds_mps(row_sets, view, self.params, scale, self.cfg.judged_coverage)
         asked_any = least_asked_speeds_mps(row_sets, view, self.params, scale, 0.0)
+        shape = self.current.shape
+        places = {b: scale * complex(z) for b, z in zip(shape.ids, shape.positions_m)}
+        plane = {j: body_to_plane(r.x_fwd_m, r.y_stbd_m) for j, r in view.items()}
+        off = off_place_m(places, plane, self.cfg.place_agree_m)
+        alone = off_place_m(places, plane, self.cfg.place_agree_m, trim=False)
         row = self.rows.get(self.boat_id)
         comms = self._comms()
         for change, bay, why in self.watch.update(now_s, compass, heading_rad, speed_mps, asked,
                                                   self.full.shape.ids, () if row is None else row.gains,
-                                                  asked_any):
+                                                  asked_any, off, alone):
             disabled = change == "disabled"
             self._emit("bay_disabled" if disabled else "bay_back",
                        f"bay {bay} {'disabled' if disabled else 'back in service'}: {why}",
@@ -131,18 +138,25 @@ class SpareSwitch:
         return design
 
     def hull_edges(self, seen: dict, hazard_clearance_m: float) -> tuple[HullEdge, ...]:
-        """The disabled hulls in view as obstacles (ids below 0, off the obstacles' ids).
-        The law keeps hazard_clearance_m from an obstacle's edge; a hull is to be kept
+        """The hulls to keep off, as obstacles (ids below 0, off the obstacles' ids):
+        every disabled hull in view, and every other bay seen nearer than hull_radius_m
+        + hull_clearance_m once the formation had formed around it (the watch's
+        `watched`). A hull that does not get out of the way is an obstacle whether
+        or not this boat has declared it yet (a bay that has just stopped coasts on,
+        and the collision cones and separation push count on the other boat backing
+        off too); a live bay that close is kept off by its own law as well, and none
+        comes that close in a formed raft. Not while the raft gathers: boats pass
+        each other closer than that then, and pushing them apart tangled the raft. The law keeps
+        hazard_clearance_m from an obstacle's edge; a hull is to be kept
         hull_clearance_m off, so its edge is put the difference further out (or in)."""
         edges = []
-        shift = self.cfg.hull_radius_m + self.cfg.hull_clearance_m - hazard_clearance_m
-        for bay in sorted(self.out):
-            record = seen.get(bay)
-            if record is None:
-                continue
+        keep_m = self.cfg.hull_radius_m + self.cfg.hull_clearance_m
+        shift = keep_m - hazard_clearance_m
+        for bay in sorted(seen):
+            record = seen[bay]
             x, y = record.x_fwd_m, record.y_stbd_m
             d = math.hypot(x, y)
-            if not d > 0.0:
+            if not d > 0.0 or (bay not in self.out and not (d < keep_m and self.watch.watched(bay))):
                 continue
             k = (d - shift) / d
             edges.append(HullEdge(-bay, x * k, y * k, d < self.cfg.hull_radius_m))

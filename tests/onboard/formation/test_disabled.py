@@ -7,7 +7,7 @@ from onboard.config_reader import FieldError
 from types import SimpleNamespace
 
 from onboard.formation.disabled import (DisabledConfig, DisabledWatch, asked_speeds_mps, least_asked_speeds_mps,
-                                       row_coverage, under_own_power)
+                                       off_place_m, row_coverage, under_own_power)
 from onboard.formation.gain_design import design_gains
 from onboard.formation.params import ControlParams, agent_gains
 from onboard.formation.shapes import load_shape
@@ -205,3 +205,82 @@ def test_a_bay_seen_calm_from_one_side_is_watched_though_not_yet_judged():
         watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (2,), asked_any={2: 0.02})
     changes = _run(watch, CFG.declare_after_s + 1, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=2.0)
     assert [c[1:3] for c in changes] == [("disabled", 2)]
+
+
+def test_a_bay_off_its_place_is_told_by_the_others_fit_of_the_shape(raft):
+    """The shape laid on the others seen (turned and shifted as they are) puts each bay
+    at its place; one that drifted off it is that far off, whatever this boat's frame,
+    and the others say nothing while they do not fit the shape themselves."""
+    z = raft.shape.positions_m
+    places = {b: complex(z[k]) for k, b in enumerate(raft.shape.ids)}
+    turn = complex(math.cos(0.7), math.sin(0.7))
+    here = places[2]
+    seen = {b: turn * (p - here) for b, p in places.items() if b != 4}     # bay 4 not in view
+    assert set(off_place_m(places, seen, 0.4)) == {1, 2, 3, 5, 6}
+    assert max(off_place_m(places, seen, 0.4).values()) < 1e-9
+    every = {b: turn * (p - here) for b, p in places.items()}            # all six in view
+    drifted = {**every, 3: every[3] + turn * 1.5j}
+    off = off_place_m(places, drifted, 0.4)
+    assert off[3] == pytest.approx(1.5, rel=1e-9)
+    # the others in their places: bay 3, farthest off, is left out of their fits
+    assert set(off) == set(places) and max(v for k, v in off.items() if k != 3) < 1e-9
+    # two off at once (a hull and the spare coming to its place): each still told
+    two = {**drifted, 6: every[6] - turn * 1.2}
+    off = off_place_m(places, two, 0.4)
+    assert off[3] == pytest.approx(1.5, rel=1e-9) and off[6] == pytest.approx(1.2, rel=1e-9)
+    # without the second pass, only a bay off its place alone is told
+    assert set(off_place_m(places, two, 0.4, trim=False)) == set()
+    assert off_place_m(places, drifted, 0.4, trim=False) == {3: pytest.approx(1.5, rel=1e-9)}
+    # one off among five seen: the fit of the three left is not trusted, nothing said of the rest
+    assert set(off_place_m(places, {**seen, 3: seen[3] + turn * 1.5j}, 0.4)) == {3}
+    assert off_place_m(places, {b: seen[b] for b in (1, 2, 3)}, 0.4) == {}   # three bays tell nothing
+
+
+def test_a_bay_off_its_place_counts_where_its_ask_is_not_known():
+    assert under_own_power(0.05, None, CFG, off_place_m=1.2) is False
+    assert under_own_power(0.05, None, CFG, off_place_m=0.6) is None
+    # in its place among others that fit the shape: answering, whatever a partial row asks
+    assert under_own_power(0.05, 0.8, CFG, off_place_m=0.2)
+    assert not under_own_power(0.05, 0.8, CFG, off_place_m=0.6)
+    # off its place with another (a hull and a bay that follows it): not told by that
+    assert under_own_power(0.05, None, CFG, off_place_m=1.2, off_alone=False) is None
+    assert under_own_power(0.3, None, CFG, off_place_m=1.2)           # moving through the water tells alone
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(10):              # calm and in its place among the others: watched
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (), asked_any={2: 0.02},
+                     off_place={2: 0.1})
+    changes = []
+    for k in range(10, 10 + int(CFG.declare_after_s * 10) + 5):
+        changes += watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (),
+                                asked_any={2: 0.02}, off_place={2: 1.5})
+    assert [c[:2] for c in changes] == [("disabled", 2)]
+    # off its place together with another bay (off_alone has no entry for it): not counted
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(10):
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (), asked_any={2: 0.02},
+                     off_place={2: 0.1})
+    for k in range(10, 10 + int(CFG.declare_after_s * 30)):
+        assert watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: None}, [1, 2], (), asked_any={2: 0.02},
+                            off_place={2: 1.5}, off_alone={}) == []
+
+
+def test_a_bay_the_others_seen_place_nowhere_waits():
+    """While the bays seen do not fit the shape (off_place has no entry for it) a bay
+    asked to move that does not neither counts nor breaks the time."""
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(10):
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: 0.02}, [1, 2], (), off_place={2: 0.1})
+    changes = []
+    for k in range(10, 10 + int(CFG.declare_after_s * 30)):
+        changes += watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: 1.0}, [1, 2], (), off_place={})
+    assert changes == [] and watch.suspects() == []
+
+
+def test_a_bay_is_watched_only_while_in_its_place_among_the_others_seen():
+    """Calm is not enough while the bays seen do not fit the shape (a raft still
+    gathering): the bay must be seen in its place among them."""
+    watch = DisabledWatch(CFG, own_id=1)
+    for k in range(50):
+        watch.update(k / 10, {2: 3 + 0j}, 0.0, 0.0, {2: 1.0}, [1, 2], (2,), asked_any={2: 0.02},
+                     off_place={})
+    assert _run(watch, CFG.declare_after_s + 2, 0, lambda t: {2: 3 + 0j}, asked={2: 1.0}, t0=5.0) == []

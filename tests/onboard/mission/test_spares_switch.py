@@ -66,11 +66,30 @@ def test_a_bay_that_stops_is_declared_and_the_spare_takes_its_place(design):
     assert new.shape.ids == (1, 2, 7, 4, 5, 6, 8)                 # spare 7 in place 3
     assert [e for e, _ in log] == ["bay_disabled", "spares_switched"]
     assert log[0][1]["bay"] == 3 and "not under its own power" in log[0][1]["reason"]
-    # asked to go back within a second or two of leaving, then the time
-    assert start_s + CFG.declare_after_s < t < start_s + 3.0 + CFG.declare_after_s
+    # counted once it is place_agree_m off its place among the others (4 s at 0.1 m/s), then the time
+    off_s = CFG.place_agree_m / 0.1
+    assert start_s + off_s + CFG.declare_after_s - 0.5 < t < start_s + off_s + 1.0 + CFG.declare_after_s
     # the hull in view is an obstacle kept hull_clearance_m off
     edges = switch.hull_edges(_records(design, 2, {3: 2.0}), hazard_clearance_m=3.0)
     assert [e.obstacle_id for e in edges] == [-3]
+
+
+def test_a_bay_seen_close_is_kept_off_as_a_hull_declared_or_not(design):
+    """A bay that stops coasts on, and does not back off: once the raft has formed, any
+    bay nearer than a hull is kept off is an obstacle; a declared one at any range;
+    the rest (and everything while the raft gathers) are left to the law."""
+    switch = SpareSwitch(design, 2, CFG, PARAMS, *_events()[1:], lambda: None)
+    keep_m = CFG.hull_radius_m + CFG.hull_clearance_m
+    seen = _records(design, 2)                                   # everyone at the spacing, 3 m
+    close = {**seen, 3: NeighbourRecord(3, x_fwd_m=0.0, y_stbd_m=keep_m - 0.3, cov_m2=None, capture_ms=0)}
+    assert switch.hull_edges(close, hazard_clearance_m=3.0) == ()     # the raft not formed yet: the law's own
+    for k in range(int(CFG.calm_after_s * 10) + 5):                  # the raft formed around every bay
+        switch.update(k / 10, seen, 0.0, 0.0)
+    assert switch.hull_edges(seen, hazard_clearance_m=3.0) == ()
+    edges = switch.hull_edges(close, hazard_clearance_m=3.0)
+    assert [e.obstacle_id for e in edges] == [-3]
+    # its edge put so that the obstacles' clearance keeps this boat keep_m off its centre
+    assert edges[0].y_stbd_m == pytest.approx(keep_m - 0.3 + 3.0 - keep_m) and not edges[0].inside
 
 
 def test_a_notice_over_the_bus_switches_a_boat_that_never_saw_it(design):

@@ -55,6 +55,11 @@ class ControlParams:
     search_after_s: float = 10.0
     search_arrive_m: float = 5.0
     search_memory_s: float = 300.0
+    # A boat that has seen nobody for explore_after_s (0: off) and remembers nobody
+    # sweeps an expanding square at search_speed_mps, legs growing by explore_leg_m
+    # every second leg (docs/formation.md, "Search").
+    explore_after_s: float = 30.0
+    explore_leg_m: float = 20.0
     obstacle_hold_s: float = 0.3      # a boat that drops out of view still counts for avoidance
     # A boat lost from view within detect_radius_m (a neighbour too close, or across
     # two cameras' edges) still counts for avoidance this long, where the boat's own
@@ -119,7 +124,7 @@ class ControlParams:
     def __post_init__(self):
         for name in ("gain_per_s", "max_speed_mps", "avoid_radius_m", "detect_radius_m",
                      "distance_saturation_m", "escape_speed_mps", "brake_decel_mps2",
-                     "join_speed_mps", "hazard_clearance_m"):
+                     "join_speed_mps", "hazard_clearance_m", "explore_leg_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"formation control: {name} must be > 0, got {value!r}")
@@ -131,7 +136,8 @@ class ControlParams:
                      "cruise_fit_zero_m", "heading_correction_weight", "surge_drag_linear_per_s",
                      "distance_neighbours_ref", "coverage_window_s", "join_standoff_m",
                      "join_ramp_m", "search_speed_mps", "search_after_s", "search_arrive_m",
-                     "search_memory_s", "near_hold_s", "hazard_commit_s", "hazard_gain_per_s",
+                     "search_memory_s", "explore_after_s", "near_hold_s", "hazard_commit_s",
+                     "hazard_gain_per_s",
                      "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):

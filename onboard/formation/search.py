@@ -90,15 +90,30 @@ def near_ghosts(memory: NeighbourMemory, in_view: Collection[int], params: Contr
     return {j: Observation(*compass_to_body(c, heading_rad)) for j, c in lost.items() if j not in in_view}
 
 
+def square_leg(travelled_m: float, leg_m: float) -> int:
+    """Which leg of an expanding square a boat is on after travelled_m: legs 0 and 1
+    are leg_m long, 2 and 3 twice that, and so on, each turned 90 degrees from the
+    last, so the tracks lie leg_m apart."""
+    leg, end_m = 0, leg_m
+    while travelled_m >= end_m:
+        leg += 1
+        end_m += leg_m * (leg // 2 + 1)
+    return leg
+
+
 @dataclass
 class Search:
     """When and where a boat searches: lost once it has seen less than search_coverage
     of its row for search_after_s; then it heads at search_speed_mps for the centroid
-    of where the missing row neighbours were (failing those, any boat lost from view),
-    giving a place up once within search_arrive_m of it."""
+    of where the missing row neighbours were (failing those, any boat lost from view;
+    failing those, the boats outside its row it sees now), giving a place up once
+    within search_arrive_m of it. A boat that has seen nobody for explore_after_s and
+    has none of those sweeps an expanding square."""
     params: ControlParams
     memory: NeighbourMemory = field(default_factory=NeighbourMemory)
     _lost_since_s: float | None = None     # since when the row's coverage is below search_coverage
+    _alone_since_s: float | None = None    # since when this boat has seen nobody
+    _square_start: complex | None = None   # the square's first leg, compass frame (unit)
 
     def push(self, observations: Observations, row: Collection[int], coverage: float, now_s: float,
              heading_rad: float | None, speed_mps: float | None) -> tuple[float, float] | None:
@@ -113,6 +128,10 @@ class Search:
         self.memory.observe(observations, heading_rad, now_s)
         if p.search_speed_mps <= 0.0:
             return None
+        if observations:
+            self._alone_since_s = self._square_start = None
+        elif self._alone_since_s is None:
+            self._alone_since_s = now_s
         if coverage >= p.search_coverage:
             self._lost_since_s = None
             return None
@@ -129,9 +148,41 @@ class Search:
         # never saw its row still saw where the crowd was).
         targets = {j: c for j, c in missing.items() if j in row} or missing
         if not targets:
-            return None
+            return self._towards_strangers(observations, row, heading_rad) or self._explore(now_s, heading_rad)
         centre = sum(targets.values()) / len(targets)
         if abs(centre) < p.search_arrive_m:      # amid where they were: nowhere to go
             self.memory.forget(targets)
             return None
         return compass_to_body(p.search_speed_mps * centre / abs(centre), heading_rad)
+
+    def _towards_strangers(self, observations: Observations, row: Collection[int],
+                           heading_rad: float) -> tuple[float, float] | None:
+        """Lost, with nothing remembered of the missing: the boats in view outside the
+        row are part of the swarm whose rest this boat has never seen, so it heads for
+        their centroid (body frame) while it is farther than search_arrive_m. Only with
+        some of its row in view: with none, the controller joins the nearest boat."""
+        strangers = [complex(o.x_fwd_m, o.y_stbd_m) for j, o in observations.items() if j not in row]
+        if not strangers or len(strangers) == len(observations):
+            return None
+        centre = sum(strangers) / len(strangers)
+        if abs(centre) < self.params.search_arrive_m:
+            return None
+        speed = self.params.search_speed_mps / abs(centre)
+        return (speed * centre.real, speed * centre.imag)
+
+    def _explore(self, now_s: float, heading_rad: float) -> tuple[float, float] | None:
+        """Seen nobody for explore_after_s and nothing to go on: an expanding square
+        from where the boat is, its first leg along the bow as it begins, in the
+        compass frame; the distance run is the time at search_speed_mps."""
+        p = self.params
+        if p.explore_after_s <= 0.0 or self._alone_since_s is None:
+            return None
+        exploring_s = now_s - self._alone_since_s - p.explore_after_s
+        if exploring_s < 0.0:
+            return None
+        if self._square_start is None:
+            self._square_start = body_to_compass((1.0, 0.0), heading_rad)
+        leg = square_leg(exploring_s * p.search_speed_mps, p.explore_leg_m)
+        # compass frame north' + i east': times 1j turns a leg 90 degrees to starboard
+        direction = self._square_start * 1j ** (leg % 4)
+        return compass_to_body(p.search_speed_mps * direction, heading_rad)

@@ -9,7 +9,7 @@ import pytest
 from onboard.formation.controller import FormationController
 from onboard.formation.law import formation_velocity
 from onboard.formation.params import ControlParams, agent_gains
-from onboard.formation.search import NeighbourMemory, Search
+from onboard.formation.search import NeighbourMemory, Search, square_leg
 
 from .views import formed_views, seen
 
@@ -65,12 +65,13 @@ def _far_row_view(design, boat, ahead_m):
 def test_a_boat_that_loses_its_row_searches_where_it_saw_it_and_gives_up_there(design_for):
     """Seen 20 m ahead, then lost: after search_after_s the boat heads for where the
     row was; its own travel (dead reckoned, speed along the bow at its heading) brings
-    that place nearer, and once there with nobody in view it gives up and holds."""
+    that place nearer, and once there with nobody in view it gives up and holds (the
+    expanding square, which would follow, is off here)."""
     design = design_for("raft-2x3")
     boat, heading = 1, 0.7
     far = _far_row_view(design, boat, 20.0)
     centroid = complex(*np.mean(list(far.values()), axis=0))
-    c = FormationController(agent_gains(design, boat), PARAMS)
+    c = FormationController(agent_gains(design, boat), ControlParams(explore_after_s=0.0))
     for k in range(5):
         c.step(far, 0.1 * k, heading, 0.0)
     t, commands = 0.5, []
@@ -169,3 +170,51 @@ def test_the_memory_names_the_boats_lost_near_in_a_window():
     memory.travel(1.0, 0.0, 1.7)                                           # 0.5 m ahead since
     assert memory.lost_near(1.7, 0.3, 3.0, 2.2) == {1: pytest.approx(1.0 + 0j), 3: 0.0 + 1.0j - 0.5}
     assert memory.lost_near(3.5, 0.3, 3.0, 2.2) == {3: 1j - 0.5}           # 1 lost over 3 s ago
+
+
+def test_a_lost_boat_that_remembers_none_of_its_row_heads_for_the_strangers_it_sees():
+    """Coverage below search_coverage for search_after_s, the missing row never seen:
+    the boats outside the row in view are where the rest of the swarm is."""
+    params = ControlParams(search_after_s=1.0)
+    search = Search(params)
+    row = (1, 2, 3)
+    view = seen({1: (-6.0, 0.0), 9: (0.0, 20.0)})           # row boat 1 astern, stranger 9 to starboard
+    pushes = [search.push(view, row, 1 / 3, t, 0.0, 0.0) for t in (0.0, 0.5, 1.0)]
+    assert pushes[:2] == [None, None]
+    assert pushes[2] == pytest.approx((0.0, params.search_speed_mps))
+    near = seen({1: (-6.0, 0.0), 9: (0.0, 4.0)})             # within search_arrive_m: nowhere to go
+    assert search.push(near, row, 1 / 3, 1.1, 0.0, 0.0) is None
+    alone_with_strangers = seen({9: (0.0, 20.0)})            # no row boat in view: join's job
+    assert search.push(alone_with_strangers, row, 0.0, 1.2, 0.0, 0.0) is None
+    assert search.push(view, row, 0.5, 1.3, 0.0, 0.0) is None   # half the row in view: not lost
+
+
+def test_the_expanding_square_turns_to_starboard_and_its_legs_grow_every_second_leg():
+    assert [square_leg(d, 20.0) for d in (0.0, 19.9, 20.0, 39.9, 40.0, 79.9, 80.0, 119.9, 120.0, 179.9, 180.0)] \
+        == [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5]
+    params = ControlParams(search_after_s=1.0, explore_after_s=30.0)
+    speed = params.search_speed_mps
+    search = Search(params)
+    heading = 0.4
+    assert all(search.push({}, (1, 2), 0.0, t, heading, 0.0) is None for t in (0.0, 10.0, 29.9))
+    first = search.push({}, (1, 2), 0.0, 30.0, heading, 0.0)
+    assert first == pytest.approx((speed, 0.0))               # along the bow as it begins
+    # the compass frame holds the square: the boat has turned, the leg has not
+    assert search.push({}, (1, 2), 0.0, 31.0, heading + 0.5, 0.0) == \
+        pytest.approx((speed * math.cos(0.5), -speed * math.sin(0.5)))
+    leg_s = params.explore_leg_m / speed
+    assert search.push({}, (1, 2), 0.0, 30.0 + leg_s + 0.1, heading, 0.0) == pytest.approx((0.0, speed))
+    assert search.push({}, (1, 2), 0.0, 30.0 + 2 * leg_s + 0.1, heading, 0.0) == pytest.approx((-speed, 0.0))
+    # someone in view ends it; alone again, the wait starts over
+    search.push(seen({1: (25.0, 0.0)}), (1, 2), 0.5, 100.0, heading, 0.0)
+    assert search.push({}, (1, 2), 0.0, 110.0, heading, 0.0) is None
+    assert Search(ControlParams(explore_after_s=0.0)).push({}, (1, 2), 0.0, 100.0, heading, 0.0) is None
+
+
+def test_a_boat_that_has_seen_nobody_sweeps_a_square_instead_of_holding(design_for):
+    design = design_for("raft-2x3")
+    c = FormationController(agent_gains(design, 4), PARAMS)
+    modes = [c.step({}, 0.1 * k, 1.0, 0.0).mode for k in range(int(PARAMS.explore_after_s / 0.1) + 5)]
+    assert modes[10] == "no_neighbours" and modes[-1] == "search"
+    blind = FormationController(agent_gains(design, 4), PARAMS)      # no heading: no search
+    assert blind.step({}, 100.0).mode == "no_neighbours"

@@ -24,6 +24,7 @@ from onboard.formation.hazards import (HazardPoint, HazardSkirt, clean_hazards, 
 from onboard.formation.hull_command import FormationCommand, steer
 from onboard.formation.law import (CompassIntegral, cruise_through_fit, formation_velocity, linear_fade,
                                    loose_scale, oriented_fit, saturate)
+from onboard.formation.mirror import mirror_shear
 from onboard.formation.observations import clean_observations
 from onboard.formation.params import AgentGains, ControlParams
 from onboard.formation.search import Search, near_ghosts
@@ -138,14 +139,17 @@ class FormationController:
         around = surroundings(recalled | near_ghosts(self._search.memory, recalled, p, now_s, heading_rad), p)
         if self._hazards:
             around = with_hazard_cones(around, self._hazards, p)
-        command, integrate = self._arbitrate(law, used, common, search, around, heading_rad, now_s)
+        shear = mirror_shear(self.gains, seen, p)
+        command, integrate = self._arbitrate(law, used, common, search, around, heading_rad, now_s, shear)
         self.integral.accumulate(law, heading_rad, now_s, active=integrate)
         return command
 
     def _arbitrate(self, law: tuple[float, float], used: int, common: float,
                    search: tuple[float, float] | None, around: Surroundings,
-                   heading_rad: float | None, now_s: float) -> tuple[FormationCommand, bool]:
-        """This step's command, and whether the integral grows this step."""
+                   heading_rad: float | None, now_s: float,
+                   shear: tuple[float, float] = (0.0, 0.0)) -> tuple[FormationCommand, bool]:
+        """This step's command, and whether the integral grows this step. shear: the
+        mirror unfolding's slide (mirror.py), added in formation mode."""
         p = self.params
         cruise = (0.0, 0.0)
         fit = 0.0
@@ -170,6 +174,8 @@ class FormationController:
             cruise = cruise_through_fit(rot, fit, p)
             velocity = (law[0] + common * (push[0] + cruise[0]), law[1] + common * (push[1] + cruise[1]))
             cruise = (common * cruise[0], common * cruise[1])
+            if shear != (0.0, 0.0):
+                velocity = saturate((velocity[0] + shear[0], velocity[1] + shear[1]), p.max_speed_mps)
             if search is not None:
                 mode = "search"
                 velocity = saturate((velocity[0] + search[0], velocity[1] + search[1]), p.max_speed_mps)

@@ -7,8 +7,8 @@ a `FormationCommand`. It cleans the observations and gathers the surroundings
 (collision cones included) once, then arbitrates between the modes: formation
 (law + integral push + cruise, and the search push when lost), search, join,
 no_neighbours, hold, separating, deflected, blocked and escape. The pieces are
-law.py, avoidance.py, hull_command.py and search.py; the order of one step and
-what each mode means: docs/formation.md, "Control law".
+law.py, avoidance.py, hull_command.py, search.py and mirror.py; the order of one
+step and what each mode means: docs/formation.md, "Control law".
 """
 from __future__ import annotations
 

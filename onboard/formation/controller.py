@@ -7,8 +7,8 @@ a `FormationCommand`. It cleans the observations and gathers the surroundings
 (collision cones included) once, then arbitrates between the modes: formation
 (law + integral push + cruise, and the search push when lost), search, join,
 no_neighbours, hold, separating, deflected, blocked and escape. The pieces are
-law.py, avoidance.py, hull_command.py, search.py and mirror.py; the order of one
-step and what each mode means: docs/formation.md, "Control law".
+law.py, avoidance.py, hull_command.py and search.py; the order of one step and
+what each mode means: docs/formation.md, "Control law".
 """
 from __future__ import annotations
 
@@ -24,7 +24,6 @@ from onboard.formation.hazards import (HazardPoint, HazardSkirt, clean_hazards, 
 from onboard.formation.hull_command import FormationCommand, steer
 from onboard.formation.law import (CompassIntegral, cruise_through_fit, formation_velocity, linear_fade,
                                    loose_scale, oriented_fit, saturate)
-from onboard.formation.mirror import mirror_shear
 from onboard.formation.observations import clean_observations
 from onboard.formation.params import AgentGains, ControlParams
 from onboard.formation.search import Search, near_ghosts
@@ -139,17 +138,14 @@ class FormationController:
         around = surroundings(recalled | near_ghosts(self._search.memory, recalled, p, now_s, heading_rad), p)
         if self._hazards:
             around = with_hazard_cones(around, self._hazards, p)
-        shear = mirror_shear(self.gains, seen, p)
-        command, integrate = self._arbitrate(law, used, common, search, around, heading_rad, now_s, shear)
+        command, integrate = self._arbitrate(law, used, common, search, around, heading_rad, now_s)
         self.integral.accumulate(law, heading_rad, now_s, active=integrate)
         return command
 
     def _arbitrate(self, law: tuple[float, float], used: int, common: float,
                    search: tuple[float, float] | None, around: Surroundings,
-                   heading_rad: float | None, now_s: float,
-                   shear: tuple[float, float] = (0.0, 0.0)) -> tuple[FormationCommand, bool]:
-        """This step's command, and whether the integral grows this step. shear: the
-        mirror unfolding's slide (mirror.py), added in formation mode."""
+                   heading_rad: float | None, now_s: float) -> tuple[FormationCommand, bool]:
+        """This step's command, and whether the integral grows this step."""
         p = self.params
         cruise = (0.0, 0.0)
         fit = 0.0
@@ -174,8 +170,6 @@ class FormationController:
             cruise = cruise_through_fit(rot, fit, p)
             velocity = (law[0] + common * (push[0] + cruise[0]), law[1] + common * (push[1] + cruise[1]))
             cruise = (common * cruise[0], common * cruise[1])
-            if shear != (0.0, 0.0):
-                velocity = saturate((velocity[0] + shear[0], velocity[1] + shear[1]), p.max_speed_mps)
             if search is not None:
                 mode = "search"
                 velocity = saturate((velocity[0] + search[0], velocity[1] + search[1]), p.max_speed_mps)

@@ -13,8 +13,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
-import numpy as np
-
 from onboard.formation.gain_design import GainDesign
 from onboard.formation.shapes import Shape
 
@@ -62,11 +60,6 @@ class ControlParams:
     # every second leg (docs/formation.md, "Search").
     explore_after_s: float = 30.0
     explore_leg_m: float = 20.0
-    # A shape with unfold_mirror: a boat whose row fits the shape's mirror image with
-    # less than mirror_fit_ratio of the shape's residual slides at mirror_shear_mps
-    # (0: off) along the mirror's x axis (onboard/formation/mirror.py).
-    mirror_shear_mps: float = 0.3
-    mirror_fit_ratio: float = 0.5
     obstacle_hold_s: float = 0.3      # a boat that drops out of view still counts for avoidance
     # A boat lost from view within detect_radius_m (a neighbour too close, or across
     # two cameras' edges) still counts for avoidance this long, where the boat's own
@@ -144,7 +137,7 @@ class ControlParams:
                      "distance_neighbours_ref", "coverage_window_s", "join_standoff_m",
                      "join_ramp_m", "search_speed_mps", "search_after_s", "search_arrive_m",
                      "search_memory_s", "explore_after_s", "near_hold_s", "hazard_commit_s",
-                     "hazard_gain_per_s", "mirror_shear_mps", "mirror_fit_ratio",
+                     "hazard_gain_per_s",
                      "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -188,9 +181,6 @@ class AgentGains:
     desired_distance_m: Mapping[int, float]   # neighbour id -> d*_ij
     desired_offset: Mapping[int, complex] = field(default_factory=dict)  # z_j - z_i (shape plane, m)
     apart_m: Mapping[int, float] = field(default_factory=dict)  # pushed-off non-neighbour id -> |z_j - z_i| (m)
-    # unfold_mirror shapes: +1 / -1 on either side of the shape's x axis through its
-    # centroid, 0 on it or for other shapes (mirror.py)
-    mirror_side: float = 0.0
 
 
 def params_for_shape(shape: Shape, **overrides) -> ControlParams:
@@ -220,17 +210,7 @@ def agent_gains(design: GainDesign, boat_id: int) -> AgentGains:
                       desired_distance_m={j: shape.desired_distance_m(boat_id, j) for j in row},
                       desired_offset={j: complex(shape.positions_m[shape.index_of(j)] - z_i)
                                       for j in row},
-                      apart_m=push_off_within_m(shape, boat_id, row),
-                      mirror_side=mirror_side(shape, boat_id))
-
-
-def mirror_side(shape: Shape, boat_id: int) -> float:
-    """For a shape with unfold_mirror, which side of its x axis through the centroid
-    boat_id's place is on (+1 above, -1 below, 0 on it); 0 for other shapes."""
-    if not shape.unfold_mirror:
-        return 0.0
-    y = shape.coords[shape.index_of(boat_id)].imag - float(np.mean(shape.coords.imag))
-    return 0.0 if abs(y) < 1e-9 else math.copysign(1.0, y)
+                      apart_m=push_off_within_m(shape, boat_id, row))
 
 
 def push_off_within_m(shape: Shape, boat_id: int, row: Mapping[int, complex]) -> dict[int, float]:

@@ -42,12 +42,6 @@ that the shape puts farther apart than the design's longest edge, while they are
 nearer than that (params.push_off_within_m; why, and the shapes it is measured on:
 docs/formation.md, "The non-neighbour push, swept").
 
-Optional `unfold_mirror: true`: a boat whose row fits the shape's mirror image far
-better than the shape slides along the mirror's image of the shape's x axis, the
-boats on either side of that axis in opposite senses, so that the two halves pass
-each other interleaved (onboard/formation/mirror.py). The shape must be drawn with
-the axis to slide along as its x axis (docs/formation.md, "Mirror unfolding").
-
 The graphs themselves are built in onboard/formation/sensing_graph.py.
 """
 from __future__ import annotations
@@ -89,7 +83,6 @@ class Shape:
     fill_order: tuple[int, ...] = ()  # the places (ids drawn there) in the order free ones are filled
     plan_disabled: int = 0            # gain sets for up to this many bays out
     push_off_folds: bool = False      # push off too-near non-neighbours beyond the longest edge
-    unfold_mirror: bool = False       # slide the halves past each other when formed mirrored
 
     @property
     def n(self) -> int:
@@ -143,7 +136,6 @@ class Shape:
             **({"spares": {"bays": list(self.spares), "fill_order": list(self.fill_order),
                            "plan_disabled": self.plan_disabled}} if self.spares else {}),
             **({"push_off_folds": True} if self.push_off_folds else {}),
-            **({"unfold_mirror": True} if self.unfold_mirror else {}),
         }
 
 
@@ -153,7 +145,7 @@ def make_shape(name: str, ids, coords, spacing_m: float, adjacency, description:
                graph_spec: Mapping[str, Any] | None = None, source: str | None = None,
                loose_start: Mapping[str, float] | None = None,
                spares: tuple[tuple[int, ...], tuple[int, ...], int] | None = None,
-               push_off_folds: bool = False, unfold_mirror: bool = False) -> Shape:
+               push_off_folds: bool = False) -> Shape:
     """Validated Shape from arrays (used by the loader and by tests)."""
     where = source or name
     ids_t = tuple(int(b) for b in ids)
@@ -186,7 +178,7 @@ def make_shape(name: str, ids, coords, spacing_m: float, adjacency, description:
                  description=description, graph_spec=dict(graph_spec or {}), source=source,
                  loose_start=dict(loose_start) if loose_start else None,
                  spares=tuple(bays), fill_order=tuple(order), plan_disabled=int(plan),
-                 push_off_folds=bool(push_off_folds), unfold_mirror=bool(unfold_mirror))
+                 push_off_folds=bool(push_off_folds))
 
 
 def _number(value, where: str, key: str) -> float:
@@ -256,7 +248,7 @@ def shape_from_dict(data: Any, source: str = "<shape>") -> Shape:
     if not isinstance(data, Mapping):
         raise ShapeError(f"{where}: expected a mapping at the top level, got {type(data).__name__}")
     known = {"name", "description", "spacing_m", "agents", "graph", "generated_from",
-             "loose_start", "spares", "push_off_folds", "unfold_mirror"}
+             "loose_start", "spares", "push_off_folds"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise ShapeError(f"{where}: unknown keys {unknown} (known: {sorted(known)})")
@@ -301,16 +293,11 @@ def shape_from_dict(data: Any, source: str = "<shape>") -> Shape:
     spec = data.get("generated_from") or data.get("graph") or {"type": "complete"}
     loose = _loose_start(data.get("loose_start"), where)
     spares = _spares(data.get("spares"), tuple(ids), where)
+    push_off_folds = data.get("push_off_folds", False)
+    if not isinstance(push_off_folds, bool):
+        raise ShapeError(f"{where}: key 'push_off_folds': expected true or false, got {push_off_folds!r}")
     return make_shape(name.strip(), ids, z, float(spacing), adj, description, spec, source, loose, spares,
-                      _switch(data, "push_off_folds", where), _switch(data, "unfold_mirror", where))
-
-
-def _switch(data: Mapping, key: str, where: str) -> bool:
-    """An optional true/false key (false when absent)."""
-    value = data.get(key, False)
-    if not isinstance(value, bool):
-        raise ShapeError(f"{where}: key '{key}': expected true or false, got {value!r}")
-    return value
+                      push_off_folds)
 
 
 def _id_list(value: Any, where: str, key: str) -> list[int]:

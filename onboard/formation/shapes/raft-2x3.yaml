@@ -17,6 +17,3 @@ graph:
   type: visible
   range: 2.5             # spacing units (7.5 m at 3 m spacing)
   occlusion_radius: 0.25 # spacing units: a hull within this of the line of sight hides the tag
-# Formed as its mirror image (rows swapped), the raft's rows meet head on and stay
-# squeezed; this slides them past each other along x (docs/formation.md, "Mirror unfolding").
-unfold_mirror: true

@@ -118,13 +118,11 @@ def test_make_shape_rejects_coincident_points():
         make_shape("dup", [1, 2, 3], [0, 1, 1], 1.0, ~np.eye(3, dtype=bool))
 
 
-@pytest.mark.parametrize("key, on, off", [("push_off_folds", "x-5", "raft-2x3"),
-                                          ("unfold_mirror", "raft-2x3", "x-5")])
-def test_a_shape_switch_is_a_key_that_must_be_true_or_false(tmp_path, key, on, off):
-    assert getattr(load_shape(on), key) and not getattr(load_shape(off), key)
-    assert load_shape(on).to_dict()[key] is True and key not in load_shape(off).to_dict()
-    text = Path(resolve_shape_path(on)).read_text().replace(f"{key}: true", f"{key}: 'yes'")
+def test_push_off_folds_is_a_shape_key_that_must_be_true_or_false(tmp_path):
+    assert load_shape("x-5").push_off_folds and not load_shape("raft-2x3").push_off_folds
+    assert load_shape("x-5").to_dict()["push_off_folds"] is True
+    text = Path(resolve_shape_path("x-5")).read_text().replace("push_off_folds: true", "push_off_folds: 'yes'")
     bad = tmp_path / "bad.yaml"
     bad.write_text(text)
-    with pytest.raises(ShapeError, match=f"key '{key}'"):
+    with pytest.raises(ShapeError, match="key 'push_off_folds'"):
         load_shape(bad)

@@ -6,9 +6,9 @@ observations.py), the compass heading and the speed through the water, and retur
 a `FormationCommand`. It cleans the observations and gathers the surroundings
 (collision cones included) once, then arbitrates between the modes: formation
 (law + integral push + cruise, and the search push when lost), search, join,
-no_neighbours, hold, separating, deflected, blocked and escape. The pieces are
-law.py, avoidance.py, hull_command.py and search.py; the order of one step and
-what each mode means: docs/formation.md, "Control law".
+no_neighbours, hold, separating, keeping_off, deflected, blocked and escape. The
+pieces are law.py, avoidance.py, closing.py, hull_command.py and search.py; the
+order of one step and what each mode means: docs/formation.md, "Control law".
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from typing import Mapping
 from onboard.formation.avoidance import (Gridlock, ObstacleMemory, Surroundings, avoid_collisions,
                                          escape_wait_s, limit_for_braking, separation_velocity,
                                          surge_lag_s, surroundings)
+from onboard.formation.closing import RangeWatch, closing_push, keep_off_command
 from onboard.formation.hazards import (HazardPoint, HazardSkirt, clean_hazards, hazard_push,
                                        with_hazard_cones)
 from onboard.formation.hull_command import FormationCommand, steer
@@ -64,11 +65,13 @@ class FormationController:
     _gridlock: Gridlock = field(init=False)
     _reversing: bool = field(default=False, init=False)
     _skirt: HazardSkirt = field(init=False)
+    _ranges: RangeWatch = field(init=False)
     _hazards: tuple[HazardPoint, ...] = field(default=(), init=False)   # this step's
 
     def __post_init__(self):
         p = self.params
         self._skirt = HazardSkirt(p, surge_lag_s(p))
+        self._ranges = RangeWatch(p)
         self.integral = CompassIntegral(p)
         self._search = Search(p)
         self._obstacles = ObstacleMemory(p.obstacle_hold_s)
@@ -134,18 +137,25 @@ class FormationController:
         coverage = self.coverage(now_s)
         common = self._coverage_fade(coverage)       # share of the cruise and push that applies
         search = self._search.push(seen, self.gains.gains, coverage, now_s, heading_rad, speed_mps)
+        rates = self._ranges.update(seen, now_s)
         recalled = self._obstacles.recall(seen, now_s)
         around = surroundings(recalled | near_ghosts(self._search.memory, recalled, p, now_s, heading_rad), p)
         if self._hazards:
             around = with_hazard_cones(around, self._hazards, p)
-        command, integrate = self._arbitrate(law, used, common, search, around, heading_rad, now_s)
+        closing = closing_push(around, rates, p)
+        command, integrate = self._arbitrate(law, used, common, search, around, heading_rad, now_s, closing)
+        if closing != (0.0, 0.0):
+            # a hull closes faster than the braking envelope allows: speed away along the axis
+            command, integrate = keep_off_command(command, closing, around, p), False
         self.integral.accumulate(law, heading_rad, now_s, active=integrate)
         return command
 
     def _arbitrate(self, law: tuple[float, float], used: int, common: float,
                    search: tuple[float, float] | None, around: Surroundings,
-                   heading_rad: float | None, now_s: float) -> tuple[FormationCommand, bool]:
-        """This step's command, and whether the integral grows this step."""
+                   heading_rad: float | None, now_s: float,
+                   closing: tuple[float, float]) -> tuple[FormationCommand, bool]:
+        """This step's command, and whether the integral grows this step. closing: the
+        closing push, which goes with the separation push."""
         p = self.params
         cruise = (0.0, 0.0)
         fit = 0.0
@@ -174,6 +184,8 @@ class FormationController:
                 mode = "search"
                 velocity = saturate((velocity[0] + search[0], velocity[1] + search[1]), p.max_speed_mps)
         separation = separation_velocity(around, p)
+        if closing != (0.0, 0.0):
+            separation = saturate((separation[0] + closing[0], separation[1] + closing[1]), p.escape_speed_mps)
         skirting = False
         if self._hazards:
             seen_xy = {j: o.xy for j, o in around.seen.items()}

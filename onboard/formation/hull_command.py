@@ -26,7 +26,7 @@ HALF_PI = math.pi / 2
 class FormationCommand:
     heading_rel_rad: float     # turn this much from the current heading (starboard +)
     speed_mps: float           # along the bow; < 0: stern first
-    mode: str = "formation"    # formation | join | search | deflected | blocked | escape | separating | hold | no_neighbours
+    mode: str = "formation"    # formation | join | search | deflected | blocked | escape | separating | hold | no_neighbours | skirting | keeping_off
     velocity_body: tuple[float, float] = (0.0, 0.0)   # desired (x_fwd, y_stbd) m/s after avoidance
 
 

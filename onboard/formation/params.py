@@ -35,6 +35,12 @@ class ControlParams:
     escape_duration_s: float = 3.0
     brake_decel_mps2: float = 0.25    # braking envelope: the deceleration we count on
     separation_gain_per_s: float = 1.0   # back away from a boat inside avoid_radius_m (0: off)
+    # A boat within detect_radius_m whose range falls faster than the braking envelope
+    # allows, by more than closing_margin_mps (rate over closing_window_s), pushes this
+    # one away at closing_gain times the excess (0: off; onboard/formation/closing.py).
+    closing_gain: float = 3.0
+    closing_margin_mps: float = 0.05
+    closing_window_s: float = 1.0
     # Loose start (off at 1.0): the distance term first aims at loose_scale times the
     # desired distances for loose_hold_s, then shrinks to 1 over loose_ramp_s.
     loose_scale: float = 1.0
@@ -119,7 +125,7 @@ class ControlParams:
     def __post_init__(self):
         for name in ("gain_per_s", "max_speed_mps", "avoid_radius_m", "detect_radius_m",
                      "distance_saturation_m", "escape_speed_mps", "brake_decel_mps2",
-                     "join_speed_mps", "hazard_clearance_m"):
+                     "join_speed_mps", "hazard_clearance_m", "closing_window_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"formation control: {name} must be > 0, got {value!r}")
@@ -132,7 +138,8 @@ class ControlParams:
                      "distance_neighbours_ref", "coverage_window_s", "join_standoff_m",
                      "join_ramp_m", "search_speed_mps", "search_after_s", "search_arrive_m",
                      "search_memory_s", "near_hold_s", "hazard_commit_s", "hazard_gain_per_s",
-                     "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s"):
+                     "surge_drag_quadratic_per_m", "speed_time_constant_s", "thrust_lag_s",
+                     "closing_gain", "closing_margin_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"formation control: {name} must be >= 0, got {value!r}")

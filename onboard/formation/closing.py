@@ -119,13 +119,14 @@ class RangeWatch:
 
 def keep_off_command(command: FormationCommand, away_body: tuple[float, float], around: Surroundings,
                      params: ControlParams) -> FormationCommand:
-    """command with its speed replaced: along the axis at |away_body|, ahead if
-    away_body leads forward of the beam, else astern (at most reverse_speed_mps),
-    within the braking envelope towards the boats on that side; its heading change
-    kept (mode `keeping_off`)."""
+    """command with its speed replaced: along the axis at |away_body| (or command's
+    own speed, if that is faster the same way), ahead if away_body leads forward of
+    the beam, else astern (at most reverse_speed_mps), within the braking envelope
+    towards the boats on that side; its heading change kept (mode `keeping_off`)."""
     speed = math.hypot(*away_body)
     if away_body[0] >= 0.0:
-        along = min(speed, braking_speed_limit(0.0, around, params))
+        along = min(max(speed, command.speed_mps), braking_speed_limit(0.0, around, params))
     else:
-        along = -min(speed, params.reverse_speed_mps, braking_speed_limit(math.pi, around, params))
+        along = -min(max(speed, -command.speed_mps), params.reverse_speed_mps,
+                     braking_speed_limit(math.pi, around, params))
     return FormationCommand(command.heading_rel_rad, along, "keeping_off", command.velocity_body)

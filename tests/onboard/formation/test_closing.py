@@ -93,6 +93,12 @@ def test_keeping_off_sets_the_speed_along_the_axis_and_keeps_the_turn():
     # away leads aft: astern, at most reverse_speed_mps
     astern = keep_off_command(TURNING, (-0.35, -0.2), around({7: (0.5, 1.2)}, PARAMS), PARAMS)
     assert astern.speed_mps == -PARAMS.reverse_speed_mps and astern.heading_rel_rad == -1.2
+    # never slower away than the law's own speed, the same way
+    faster = FormationCommand(-1.2, 0.5, "separating", (0.5, -0.1))
+    assert keep_off_command(faster, (0.2, -0.3), alone, PARAMS).speed_mps == pytest.approx(0.5)
+    backing = FormationCommand(-1.2, 0.35, "separating", (0.35, -0.1))
+    assert keep_off_command(backing, (-0.1, -0.1), around({7: (0.5, 1.2)}, PARAMS),
+                            PARAMS).speed_mps == pytest.approx(-math.hypot(0.1, 0.1))
     # a boat close ahead: the braking envelope holds it back, or stops it
     boxed = around({7: (-0.5, 1.2), 8: (1.5, 0.0)}, PARAMS)
     assert keep_off_command(TURNING, (0.3, -0.1), boxed, PARAMS).speed_mps == pytest.approx(braking_speed_limit(0.0, boxed, PARAMS))
